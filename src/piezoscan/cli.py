@@ -1,0 +1,60 @@
+"""The ``piezoscan`` command line: thin, every command calls the library.
+
+Each command lives in a module of its own with ``add_arguments(parser)`` and ``run(args)``;
+this file only wires them and turns bad input into a one-line error with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+
+COMMANDS = {
+    "reproduce": ("piezoscan.cli_reproduce", "run the paper's experiments and print Table I"),
+    "simulate": ("piezoscan.cli_simulate", "run a scenario file (TOML) and write results"),
+}
+"""Command name -> (module, one-line help)."""
+
+
+class UsageError(Exception):
+    """Bad input from the user: printed as one line, exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every command registered."""
+    parser = argparse.ArgumentParser(
+        prog="piezoscan",
+        description="Hysteresis, input shaping and robust adaptive control of piezo stages.",
+    )
+    parser.add_argument("--version", action="version", version=f"piezoscan {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+        importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    module = importlib.import_module(args._module)
+    try:
+        return int(module.run(args) or 0)
+    except (UsageError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"piezoscan {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"piezoscan {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""Filtered backward difference: the velocity estimate of the controllers.
+
+The paper's RMRA law needs X' (MATH.md section 6); a real loop takes it from a filtered
+difference of the measured position. The same kernel gives the PID its filtered derivative.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..validation import check_range
+
+# State layout: previous input, filtered derivative.
+S_PREV, S_DERIV = 0, 1
+
+
+def lowpass_alpha(cutoff_hz: float, sample_time: float) -> float:
+    """Pole of the first-order discrete low-pass, exp(-2 pi fc T); 0 for no filtering.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        Cut-off frequency, Hz (>= 0; 0 means no filter).
+    sample_time : float
+        Sample period, s.
+    """
+    fc = check_range("cutoff_hz", cutoff_hz, 0.0)
+    if fc == 0.0:
+        return 0.0
+    return math.exp(-2.0 * math.pi * fc * sample_time)
+
+
+@njit(cache=True)
+def filtered_difference_step(alpha: float, s, x: float, dt: float) -> float:
+    """Backward difference (x - x_prev) / dt through a first-order low-pass of pole ``alpha``.
+
+    ``s`` = [x_prev, derivative] is updated in place; returns the new derivative estimate.
+    """
+    raw = (x - s[S_PREV]) / dt
+    d = alpha * s[S_DERIV] + (1.0 - alpha) * raw
+    s[S_PREV] = x
+    s[S_DERIV] = d
+    return d

@@ -1,0 +1,146 @@
+"""PID baseline (paper eq. 43, MATH.md section 7), in physical form.
+
+    u = KP e + KI integral(e) + KD e'        e = error_scale * (x_ref - y)
+
+The paper's gains KP = 35, KI = 1750, KD = 0.0008 only make sense with the error in
+micrometres (``error_scale = 1e6``) and the output in volts. Output limits, anti-windup by
+back-calculation (tracking), an optional first-order derivative filter and derivative on
+measurement, an explicit sample time and ``reset()``, as in DiscretePIDs.jl / simple-pid.
+The derivative is a backward difference, as MATH.md's stability check assumes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..validation import check_finite, check_positive, check_range
+from .derivative import filtered_difference_step, lowpass_alpha
+
+# Parameter vector layout.
+(P_KP, P_KI, P_KD, P_SCALE, P_UMIN, P_UMAX, P_KT, P_ALPHA, P_DMEAS) = range(9)
+N_PARAMS = 9
+# State vector layout: integral, derivative filter [prev, derivative], last output.
+S_INT, S_DPREV, S_DVAL, S_OUT = 0, 1, 2, 3
+N_STATE = 4
+
+
+@dataclass(frozen=True)
+class PIDParams:
+    """PID gains and options.
+
+    Parameters
+    ----------
+    kp, ki, kd : float
+        Gains (>= 0) in V per error unit, V/(unit s), V s/unit. Paper eq (43): 35, 1750, 8e-4.
+    error_scale : float
+        Error units per metre (> 0): 1e6 means the error is in micrometres (paper).
+    u_min, u_max : float
+        Output limits, V (default the amplifier's 0-150 V).
+    tracking_time : float
+        Anti-windup tracking time constant Tt, s (> 0); ``None`` picks sqrt(Ti Td)
+        (Ti = kp/ki, Td = kd/kp), or Ti when kd = 0.
+    derivative_cutoff_hz : float
+        First-order filter on the derivative, Hz (0 = none, the paper's backward difference).
+    derivative_on_measurement : bool
+        Differentiate -y instead of the error (no derivative kick on reference steps).
+    """
+
+    kp: float = 35.0
+    ki: float = 1750.0
+    kd: float = 0.0008
+    error_scale: float = 1e6
+    u_min: float = 0.0
+    u_max: float = 150.0
+    tracking_time: float | None = None
+    derivative_cutoff_hz: float = 0.0
+    derivative_on_measurement: bool = False
+
+    def __post_init__(self) -> None:
+        check_range("kp", self.kp, 0.0)
+        check_range("ki", self.ki, 0.0)
+        check_range("kd", self.kd, 0.0)
+        check_positive("error_scale", self.error_scale)
+        check_finite("u_min", self.u_min)
+        check_finite("u_max", self.u_max)
+        if self.u_max <= self.u_min:
+            raise ValueError(f"u_max = {self.u_max:g} must be greater than u_min = {self.u_min:g}")
+        if self.tracking_time is not None:
+            check_positive("tracking_time", self.tracking_time)
+        check_range("derivative_cutoff_hz", self.derivative_cutoff_hz, 0.0)
+
+    @property
+    def effective_tracking_time(self) -> float:
+        """Tracking time constant used for anti-windup, s (inf when there is no integral)."""
+        if self.tracking_time is not None:
+            return self.tracking_time
+        if self.ki == 0.0 or self.kp == 0.0:
+            return math.inf
+        ti = self.kp / self.ki
+        td = self.kd / self.kp
+        return math.sqrt(ti * td) if td > 0.0 else ti
+
+    def as_array(self, sample_time: float) -> np.ndarray:
+        """Parameter vector for the kernels."""
+        p = np.empty(N_PARAMS)
+        p[P_KP], p[P_KI], p[P_KD] = self.kp, self.ki, self.kd
+        p[P_SCALE] = self.error_scale
+        p[P_UMIN], p[P_UMAX] = self.u_min, self.u_max
+        p[P_KT] = 1.0 / self.effective_tracking_time
+        p[P_ALPHA] = lowpass_alpha(self.derivative_cutoff_hz, sample_time)
+        p[P_DMEAS] = 1.0 if self.derivative_on_measurement else 0.0
+        return p
+
+    def initial_state(self, x_ref0: float = 0.0, y0: float = 0.0) -> np.ndarray:
+        """State at rest: zero integral, derivative memory at the initial error or measurement."""
+        s = np.zeros(N_STATE)
+        e0 = self.error_scale * (x_ref0 - y0)
+        s[S_DPREV] = -self.error_scale * y0 if self.derivative_on_measurement else e0
+        return s
+
+
+@njit(cache=True)
+def pid_step(p, s, x_ref: float, y: float, dt: float) -> float:
+    """One sample of the PID; returns the limited output (V). ``s`` is updated in place."""
+    e = p[P_SCALE] * (x_ref - y)
+    d_input = -p[P_SCALE] * y if p[P_DMEAS] > 0.0 else e
+    d = filtered_difference_step(p[P_ALPHA], s[S_DPREV : S_DVAL + 1], d_input, dt)
+    v = p[P_KP] * e + s[S_INT] + p[P_KD] * d
+    u = min(p[P_UMAX], max(p[P_UMIN], v))
+    # Integrate the error, and bleed the integral back while the output is limited.
+    s[S_INT] += dt * (p[P_KI] * e + p[P_KT] * (u - v))
+    s[S_OUT] = u
+    return u
+
+
+class PID:
+    """PID controller, one sample at a time.
+
+    Examples
+    --------
+    >>> pid = PID(PIDParams(), sample_time=2e-5)
+    >>> u = pid.step(x_ref=1e-6, y=0.0)   # 1 um error -> 35 V proportional part
+    """
+
+    def __init__(self, params: PIDParams | None = None, sample_time: float = 2e-5) -> None:
+        self.params = params or PIDParams()
+        self.sample_time = check_positive("sample_time", sample_time)
+        self._p = self.params.as_array(self.sample_time)
+        self.state = self.params.initial_state()
+
+    def reset(self, x_ref0: float = 0.0, y0: float = 0.0) -> None:
+        """Clear the integral; start the derivative at the error of (x_ref0, y0) (m)."""
+        self.state[:] = self.params.initial_state(x_ref0, y0)
+
+    @property
+    def integral(self) -> float:
+        """Integral part of the output, V."""
+        return float(self.state[S_INT])
+
+    def step(self, x_ref: float, y: float) -> float:
+        """Output (V) for reference ``x_ref`` and measurement ``y`` (both m)."""
+        return pid_step(self._p, self.state, float(x_ref), float(y), self.sample_time)
+

@@ -1,0 +1,220 @@
+"""Robust model reference adaptive controller (paper Sec. V, MATH.md section 6).
+
+Plant X'' + a1 X' + a0 X = b0 u + b1 f, reference model (42)
+Xm'' + 12000 Xm' + 6e7 Xm = 15 r. With e = Xm - X, E = [e, e'] and P from the Lyapunov
+equation Am^T P + P Am = -Q, the filtered error is e_hat = [0 1] P E and::
+
+    u      = phi0 r + phi1 X + phi2 X' + ks sgn(e_hat)      (or ks sat(e_hat / eps))
+    phi_i' = lambda_i e_hat w_i,   w = (r, X, X')
+
+Adaptation is frozen while the amplifier saturates (the previous sample's flag), as in
+production MRAC implementations; the gains are integrated by forward Euler at the control rate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from ..stage import StageParams, second_order_step
+from ..validation import check_finite, check_positive, check_range
+from .derivative import filtered_difference_step, lowpass_alpha
+
+PAPER_GAINS = (1.067, 2.208e-7, 8.909e-5)
+"""The adapted gains of eq (44), used as initial gains in the paper's Figs. 15-16."""
+
+# Parameter vector layout.
+(P_P21, P_P22, P_L0, P_L1, P_L2, P_KS, P_EPS, P_ALPHA, P_FREEZE) = range(9)
+N_PARAMS = 9
+# State vector layout: gains, velocity filter [y_prev, v], saturation flag, last e_hat.
+S_PHI0, S_PHI1, S_PHI2, S_YPREV, S_VEL, S_SAT, S_EHAT = range(7)
+N_STATE = 7
+
+
+def paper_reference_model() -> StageParams:
+    """The reference model of eq (42): Xm'' + 12000 Xm' + 6e7 Xm = 15 r (damping 0.77)."""
+    return StageParams(a0=6e7, a1=12000.0, b0=15.0, b1=0.0)
+
+
+@dataclass(frozen=True)
+class RMRACParams:
+    """Parameters of the RMRA controller.
+
+    Parameters
+    ----------
+    reference : StageParams
+        Reference model (eq. 42 by default); its DC gain (2.5e-7 m/V) converts the desired
+        displacement to the command r.
+    q : tuple of float
+        Diagonal of Q in the Lyapunov equation (default (1.6e9, 16), MATH.md section 6).
+    adaptation_rates : tuple of float
+        lambda0, lambda1, lambda2 (>= 0; default 5000 each).
+    ks : float
+        Robust switching gain, V (>= 0; default 0.3 V, MATH.md: 0.1-0.6 V reproduce the paper).
+    boundary_layer : float
+        eps of sat(e_hat / eps), m (>= 0); 0 (default) is the pure sgn of the paper.
+    initial_gains : tuple of float
+        phi0, phi1, phi2 at reset: zeros (Fig. 14) or :data:`PAPER_GAINS` (eq. 44).
+    velocity_cutoff_hz : float
+        Cut-off of the filtered difference that estimates X', Hz (default 5 kHz; 0 = none).
+    freeze_on_saturation : bool
+        Stop adapting while the amplifier saturates (default True).
+    """
+
+    reference: StageParams = field(default_factory=paper_reference_model)
+    q: tuple[float, float] = (1.6e9, 16.0)
+    adaptation_rates: tuple[float, float, float] = (5000.0, 5000.0, 5000.0)
+    ks: float = 0.3
+    boundary_layer: float = 0.0
+    initial_gains: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    velocity_cutoff_hz: float = 5000.0
+    freeze_on_saturation: bool = True
+
+    def __post_init__(self) -> None:
+        if len(self.q) != 2:
+            raise ValueError(f"q = {self.q!r} must hold the two diagonal entries of Q")
+        for i, qi in enumerate(self.q):
+            check_positive(f"q[{i}]", qi)
+        if len(self.adaptation_rates) != 3:
+            raise ValueError(f"adaptation_rates = {self.adaptation_rates!r} must hold 3 values")
+        for i, lam in enumerate(self.adaptation_rates):
+            check_range(f"adaptation_rates[{i}]", lam, 0.0)
+        check_range("ks", self.ks, 0.0)
+        check_range("boundary_layer", self.boundary_layer, 0.0)
+        if len(self.initial_gains) != 3:
+            raise ValueError(f"initial_gains = {self.initial_gains!r} must hold 3 values")
+        for i, g in enumerate(self.initial_gains):
+            check_finite(f"initial_gains[{i}]", g)
+        check_range("velocity_cutoff_hz", self.velocity_cutoff_hz, 0.0)
+        lyapunov_p(self.reference, self.q)  # raises unless P is positive definite
+
+    @property
+    def r_scale(self) -> float:
+        """Desired displacement per unit command, m/V (the reference model's DC gain)."""
+        return self.reference.dc_gain
+
+    @property
+    def P(self) -> np.ndarray:
+        """Solution of Am^T P + P Am = -Q."""
+        return lyapunov_p(self.reference, self.q)
+
+    def as_array(self, sample_time: float) -> np.ndarray:
+        """Parameter vector for the kernels."""
+        P = self.P
+        p = np.empty(N_PARAMS)
+        p[P_P21] = P[1, 0]
+        p[P_P22] = P[1, 1]
+        p[P_L0], p[P_L1], p[P_L2] = self.adaptation_rates
+        p[P_KS] = self.ks
+        p[P_EPS] = self.boundary_layer
+        p[P_ALPHA] = lowpass_alpha(self.velocity_cutoff_hz, sample_time)
+        p[P_FREEZE] = 1.0 if self.freeze_on_saturation else 0.0
+        return p
+
+    def initial_state(self, y0: float = 0.0) -> np.ndarray:
+        """State vector at rest at position ``y0`` (m), gains at :attr:`initial_gains`."""
+        s = np.zeros(N_STATE)
+        s[S_PHI0], s[S_PHI1], s[S_PHI2] = self.initial_gains
+        s[S_YPREV] = y0
+        return s
+
+
+def lyapunov_p(reference: StageParams, q: tuple[float, float]) -> np.ndarray:
+    """Solve Am^T P + P Am = -Q for the reference model; raise unless P is positive definite."""
+    Am = np.array([[0.0, 1.0], [-reference.a0, -reference.a1]])
+    Q = np.diag(np.asarray(q, dtype=float))
+    P = scipy.linalg.solve_continuous_lyapunov(Am.T, -Q)
+    P = 0.5 * (P + P.T)
+    if np.min(np.linalg.eigvalsh(P)) <= 0.0:
+        raise ValueError(f"q = {tuple(q)!r} gives a Lyapunov matrix P that is not positive "
+                         "definite")
+    return P
+
+
+@njit(cache=True)
+def rmrac_step(p, s, r: float, xm: float, xm_dot: float, y: float, dt: float) -> float:
+    """One sample of the RMRA law; returns the control voltage u (V).
+
+    Parameters
+    ----------
+    p, s : ndarray
+        Parameter and state vectors (``s`` updated in place).
+    r : float
+        Command after the shaper, V.
+    xm, xm_dot : float
+        Reference model position (m) and velocity (m/s) at this sample.
+    y : float
+        Measured position, m.
+    dt : float
+        Sample period, s.
+    """
+    v = filtered_difference_step(p[P_ALPHA], s[S_YPREV : S_VEL + 1], y, dt)
+    e = xm - y
+    e_dot = xm_dot - v
+    e_hat = p[P_P21] * e + p[P_P22] * e_dot
+    if p[P_EPS] > 0.0:
+        robust = e_hat / p[P_EPS]
+        robust = min(1.0, max(-1.0, robust))
+    else:
+        robust = 1.0 if e_hat > 0.0 else (-1.0 if e_hat < 0.0 else 0.0)
+    u = s[S_PHI0] * r + s[S_PHI1] * y + s[S_PHI2] * v + p[P_KS] * robust
+    if not (p[P_FREEZE] > 0.0 and s[S_SAT] > 0.0):
+        s[S_PHI0] += dt * p[P_L0] * e_hat * r
+        s[S_PHI1] += dt * p[P_L1] * e_hat * y
+        s[S_PHI2] += dt * p[P_L2] * e_hat * v
+    s[S_EHAT] = e_hat
+    return u
+
+
+class RMRAC:
+    """RMRA controller with its reference model, one sample at a time.
+
+    Parameters
+    ----------
+    params : RMRACParams
+        Controller parameters.
+    sample_time : float
+        Control period, s.
+
+    Examples
+    --------
+    >>> ctrl = RMRAC(RMRACParams(), sample_time=2e-5)
+    >>> u = ctrl.step(r=40.0, y=0.0)
+    """
+
+    def __init__(self, params: RMRACParams | None = None, sample_time: float = 2e-5) -> None:
+        self.params = params or RMRACParams()
+        self.sample_time = check_positive("sample_time", sample_time)
+        self._p = self.params.as_array(self.sample_time)
+        self.Adm, self.Bdm = self.params.reference.discretize(self.sample_time)
+        self.state = self.params.initial_state()
+        self.reference_state = np.zeros(2)
+
+    def reset(self, y0: float = 0.0) -> None:
+        """Gains to their initial values; plant and reference model at rest at ``y0`` (m)."""
+        self.state[:] = self.params.initial_state(check_finite("y0", y0))
+        self.reference_state[:] = (y0, 0.0)
+
+    @property
+    def gains(self) -> np.ndarray:
+        """Current (phi0, phi1, phi2)."""
+        return self.state[S_PHI0 : S_PHI2 + 1].copy()
+
+    @property
+    def xm(self) -> float:
+        """Reference model position at the current sample, m."""
+        return float(self.reference_state[0])
+
+    def step(self, r: float, y: float, saturated: bool = False) -> float:
+        """Control voltage (V) for command ``r`` (V) and measurement ``y`` (m).
+
+        ``saturated`` tells whether the amplifier saturated at the previous sample.
+        """
+        self.state[S_SAT] = 1.0 if saturated else 0.0
+        xm, xm_dot = self.reference_state
+        u = rmrac_step(self._p, self.state, float(r), xm, xm_dot, float(y), self.sample_time)
+        second_order_step(self.Adm, self.Bdm, self.reference_state, float(r), 0.0)
+        return u

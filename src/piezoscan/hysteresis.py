@@ -1,0 +1,291 @@
+"""Piezo actuator hysteresis: the asymmetric Bouc-Wen model and its observer (paper, Sec. III).
+
+Displacement form of eqs (5)-(6) (MATH.md section 3)::
+
+    x_pa = kv u + x0 + h
+    h'   = A u' - beta |u'| |h|^(n-1) h - gamma u' |h|^n + delta u sgn(h)      (printed form)
+    h'   = ... + delta u' sgn(h)                                               ("rate" form)
+
+with kv, A in m/V, h and x0 in m. The voltage is zero-order held by the DAC: within one sample
+it jumps at the sample instant and is then constant. The model is integrated exactly for that
+input: the rate-independent part is integrated along the voltage jump (in the voltage domain,
+with RK4 sub-steps, so the result does not depend on how fast the jump happens), the printed
+delta term over the hold (where u is constant and h' = delta u sgn(h) is constant).
+
+The observer of eq (7) is the same model with its own parameters; the linearizer of eq (8)
+subtracts the observed hysteresis, u_ff = u - h_hat / kv_hat. It is driven by the voltage that
+was actually applied (MATH.md section 4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numba import njit
+
+from .validation import check_choice, check_finite, check_int_range, check_positive
+
+DELTA_FORMS = ("voltage", "rate")
+"""Asymmetry term forms: ``"voltage"`` is the printed delta*u*sgn(h), ``"rate"`` delta*u'*sgn(h)."""
+
+# Layout of the parameter vector the kernels take.
+P_KV, P_X0, P_A, P_BETA, P_GAMMA, P_N, P_DELTA, P_FORM, P_SUBSTEPS = range(9)
+N_PARAMS = 9
+# Layout of the state vector: hysteresis h (m) and the last applied voltage (V).
+S_H, S_U = 0, 1
+
+
+@dataclass(frozen=True)
+class BoucWenParams:
+    """Asymmetric Bouc-Wen actuator parameters in displacement form (SI).
+
+    Parameters
+    ----------
+    kv : float
+        Linear gain, m/V (> 0). Paper eq (9): 1.2e-7.
+    A : float
+        Hysteresis gain, m/V (> 0). Paper: 4.5e-8.
+    beta, gamma : float
+        Loop shape parameters, in V^-1 m^(1-n). Paper: 0.059, -0.023; beta + gamma > 0
+        and beta - gamma >= 0 keep h bounded.
+    n : float
+        Smoothness exponent (> 0). Paper: 1.055.
+    delta : float
+        Asymmetry factor. Paper: 2.1e-8 (m/(V s) in the printed form, m/V in the rate form).
+    x0 : float
+        Displacement offset at zero voltage, m.
+    delta_form : {"voltage", "rate"}
+        ``"voltage"`` (default) is the paper's printed ``delta u sgn(h)``; ``"rate"`` is
+        ``delta u' sgn(h)``.
+    substeps : int
+        RK4 sub-steps along each voltage jump (1-64).
+    """
+
+    kv: float = 1.2e-7
+    A: float = 4.5e-8
+    beta: float = 0.059
+    gamma: float = -0.023
+    n: float = 1.055
+    delta: float = 2.1e-8
+    x0: float = 0.0
+    delta_form: str = "voltage"
+    substeps: int = 4
+
+    def __post_init__(self) -> None:
+        check_positive("kv", self.kv)
+        check_positive("A", self.A)
+        check_finite("beta", self.beta)
+        check_finite("gamma", self.gamma)
+        check_positive("n", self.n)
+        check_finite("delta", self.delta)
+        check_finite("x0", self.x0)
+        check_choice("delta_form", self.delta_form, DELTA_FORMS)
+        check_int_range("substeps", self.substeps, 1, 64)
+        if self.beta + self.gamma <= 0.0:
+            raise ValueError(
+                f"beta + gamma = {self.beta + self.gamma:g} must be > 0 for a bounded loop"
+            )
+
+    @property
+    def h_bound(self) -> float:
+        """Bound of the hysteresis displacement, (A / (beta + gamma))^(1/n), m."""
+        return (self.A / (self.beta + self.gamma)) ** (1.0 / self.n)
+
+    def scaled(self, **factors: float) -> BoucWenParams:
+        """Return a copy with named parameters multiplied by factors, e.g. ``scaled(A=1.03)``.
+
+        Used to build a mismatched observer for a "true" actuator.
+        """
+        changes = {}
+        for name, f in factors.items():
+            if name not in ("kv", "A", "beta", "gamma", "n", "delta", "x0"):
+                raise ValueError(f"scaled: unknown parameter {name!r}")
+            changes[name] = getattr(self, name) * check_finite(f"factor for {name}", f)
+        return replace(self, **changes)
+
+    def as_array(self) -> np.ndarray:
+        """Parameter vector in the layout of the compiled kernels."""
+        p = np.empty(N_PARAMS)
+        p[P_KV] = self.kv
+        p[P_X0] = self.x0
+        p[P_A] = self.A
+        p[P_BETA] = self.beta
+        p[P_GAMMA] = self.gamma
+        p[P_N] = self.n
+        p[P_DELTA] = self.delta
+        p[P_FORM] = DELTA_FORMS.index(self.delta_form)
+        p[P_SUBSTEPS] = self.substeps
+        return p
+
+
+@njit(cache=True)
+def _sgn(x: float) -> float:
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0
+
+
+@njit(cache=True)
+def dh_du(p: np.ndarray, h: float, direction: float) -> float:
+    """Rate-independent slope dh/du of the Bouc-Wen model for a voltage moving in ``direction``."""
+    ah = abs(h)
+    n = p[P_N]
+    ahn1 = ah ** (n - 1.0) if ah > 0.0 else 0.0
+    slope = p[P_A] - p[P_BETA] * direction * ahn1 * h - p[P_GAMMA] * ah * ahn1
+    if p[P_FORM] == 1.0:
+        slope += p[P_DELTA] * _sgn(h)
+    return slope
+
+
+@njit(cache=True)
+def bouc_wen_step(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> float:
+    """Advance the hysteresis by one zero-order-held sample of voltage ``u``.
+
+    Parameters
+    ----------
+    p : ndarray
+        Parameter vector (``BoucWenParams.as_array``).
+    s : ndarray
+        State ``[h, u_prev]``, updated in place.
+    u : float
+        Voltage held over this sample, V.
+    dt : float
+        Sample period, s.
+
+    Returns
+    -------
+    float
+        Hysteresis displacement h after the jump to ``u`` (start of the hold), m.
+    """
+    h = s[S_H]
+    du = u - s[S_U]
+    if du != 0.0:
+        m = int(p[P_SUBSTEPS])
+        step = du / m
+        d = _sgn(du)
+        for _ in range(m):
+            k1 = dh_du(p, h, d)
+            k2 = dh_du(p, h + 0.5 * step * k1, d)
+            k3 = dh_du(p, h + 0.5 * step * k2, d)
+            k4 = dh_du(p, h + step * k3, d)
+            h += step * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+    h_jump = h
+    if p[P_FORM] == 0.0 and h != 0.0:
+        # Hold: u constant, h' = delta u sgn(h) constant until h reaches zero.
+        h_hold = h + p[P_DELTA] * u * _sgn(h) * dt
+        h = h_hold if h_hold * h > 0.0 else 0.0
+    s[S_H] = h
+    s[S_U] = u
+    return h_jump
+
+
+@njit(cache=True)
+def actuator_displacement(p: np.ndarray, u: float, h: float) -> float:
+    """Actuator displacement x_pa = kv u + x0 + h, m."""
+    return p[P_KV] * u + p[P_X0] + h
+
+
+@njit(cache=True)
+def linearize(p_obs: np.ndarray, s_obs: np.ndarray, u: float) -> float:
+    """Feedforward linearisation, eq (8): u_ff = u - h_hat / kv_hat."""
+    return u - s_obs[S_H] / p_obs[P_KV]
+
+
+@njit(cache=True)
+def simulate_hysteresis(p: np.ndarray, u: np.ndarray, dt: float, h0: float) -> np.ndarray:
+    """Hysteresis h at each sample of a zero-order-held voltage record (start of each hold)."""
+    s = np.empty(2)
+    s[S_H] = h0
+    s[S_U] = u[0]
+    out = np.empty(u.shape[0])
+    for k in range(u.shape[0]):
+        out[k] = bouc_wen_step(p, s, u[k], dt)
+    return out
+
+
+class Actuator:
+    """Piezo actuator with asymmetric Bouc-Wen hysteresis, one sample at a time.
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        Model parameters (paper eq. 9 by default).
+    sample_time : float
+        Control period, s.
+
+    Examples
+    --------
+    >>> act = Actuator(BoucWenParams(), sample_time=2e-5)
+    >>> x = act.step(10.0)   # displacement (m) after the voltage jumps to 10 V
+    """
+
+    def __init__(self, params: BoucWenParams | None = None, sample_time: float = 2e-5) -> None:
+        self.params = params or BoucWenParams()
+        self.sample_time = check_positive("sample_time", sample_time)
+        self._p = self.params.as_array()
+        self.state = np.zeros(2)
+
+    def reset(self, h: float = 0.0, u: float = 0.0) -> None:
+        """Set the hysteresis displacement ``h`` (m) and the voltage at rest ``u`` (V)."""
+        self.state[S_H] = check_finite("h", h)
+        self.state[S_U] = check_finite("u", u)
+
+    @property
+    def h(self) -> float:
+        """Current hysteresis displacement, m."""
+        return float(self.state[S_H])
+
+    def step(self, u: float) -> float:
+        """Apply voltage ``u`` for one sample; return the actuator displacement (m)."""
+        h = bouc_wen_step(self._p, self.state, float(u), self.sample_time)
+        return actuator_displacement(self._p, float(u), h)
+
+    def simulate(self, u: np.ndarray) -> np.ndarray:
+        """Actuator displacement (m) for a whole voltage record, starting from the current state."""
+        u = np.ascontiguousarray(u, dtype=float)
+        h = simulate_hysteresis(self._p, u, self.sample_time, self.state[S_H])
+        return self.params.kv * u + self.params.x0 + h
+
+
+class Linearizer:
+    """Hysteresis observer (eq. 7) and feedforward linearizer (eq. 8).
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        The observer's own model parameters (they may differ from the true actuator's).
+    sample_time : float
+        Control period, s.
+
+    Notes
+    -----
+    Call :meth:`step` with the controller output to get the voltage to apply, then
+    :meth:`observe` with the voltage actually applied (after the amplifier's limits and DAC).
+    """
+
+    def __init__(self, params: BoucWenParams | None = None, sample_time: float = 2e-5) -> None:
+        self.params = params or BoucWenParams()
+        self.sample_time = check_positive("sample_time", sample_time)
+        self._p = self.params.as_array()
+        self.state = np.zeros(2)
+
+    def reset(self, h_hat: float = 0.0, u: float = 0.0) -> None:
+        """Set the observed hysteresis ``h_hat`` (m) and the applied voltage at rest (V)."""
+        self.state[S_H] = check_finite("h_hat", h_hat)
+        self.state[S_U] = check_finite("u", u)
+
+    @property
+    def h_hat(self) -> float:
+        """Observed hysteresis displacement, m."""
+        return float(self.state[S_H])
+
+    def step(self, u: float) -> float:
+        """Linearised voltage command u_ff = u - h_hat / kv for controller output ``u`` (V)."""
+        return linearize(self._p, self.state, float(u))
+
+    def observe(self, u_applied: float) -> float:
+        """Advance the observer with the voltage actually applied; return the new h_hat (m)."""
+        return bouc_wen_step(self._p, self.state, float(u_applied), self.sample_time)

@@ -1,0 +1,413 @@
+"""The closed loop of one axis (paper Fig. 11), sampled at a fixed control rate.
+
+The signal path is the architecture. Each sample k, in this order::
+
+    y   = sensor(X)                                   noise, bandwidth, ADC, delay
+    r   = shaper(x_d) / r_scale                       ZVD, then the command in volts
+    xm  = reference model(r)                          eq (42), shared by both controllers
+    u   = controller(r, xm, y)                        RMRAC | PID | open loop
+    u_a = amplifier(linearizer(u))                    u - h_hat/kv, then limits and DAC
+    h_hat <- observer(u_a)                            eq (7), driven by the applied voltage
+    h   = actuator(u_a)                               asymmetric Bouc-Wen
+    X   <- stage(u_a + h / kv, f)                     eq (41), exact ZOH
+
+The first five lines are the controller side (:func:`controller_chain_step`, the same kernel a
+real-time loop calls through :class:`ControllerChain`); the last two the plant
+(:func:`plant_step`). :func:`run_kernel` runs a whole record without leaving compiled code.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from .control import MODES, controller_step, report_saturation
+from .control.feedforward import FeedforwardParams
+from .control.pid import PIDParams
+from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
+from .hysteresis import P_KV, BoucWenParams, actuator_displacement, bouc_wen_step, linearize
+from .shaping import InputShaper, design, digitize, fir_step
+from .stage import (
+    AmplifierParams,
+    SensorParams,
+    StageParams,
+    amplifier_step,
+    check_sample_rate,
+    second_order_step,
+    sensor_step,
+)
+from .validation import check_choice, check_positive
+
+SHAPER_NAMES = ("none", "zv", "zvd", "zvdd", "ei")
+SIGNALS = (
+    "t",
+    "x_d",
+    "r",
+    "x_m",
+    "x",
+    "y",
+    "u",
+    "u_a",
+    "h",
+    "h_hat",
+    "phi0",
+    "phi1",
+    "phi2",
+    "e_hat",
+    "saturated",
+)
+"""Named signals of a :class:`LoopResult` (SI: s, m, V)."""
+# Columns of the kernel's output array (SIGNALS without t and x_d).
+_COL = {name: i for i, name in enumerate(SIGNALS[2:])}
+N_OUT = len(_COL)
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Everything that defines a run of one axis.
+
+    Parameters
+    ----------
+    sample_rate_hz : float
+        Control rate, Hz (default 50 kHz: the paper's PID is unstable sampled at 10-20 kHz,
+        MATH.md section 7). Must exceed twice the stage resonance.
+    stage : StageParams
+        The true stage axis (eq. 41).
+    actuator : BoucWenParams
+        The true actuator (eq. 9).
+    observer : BoucWenParams or None
+        The observer's model; ``None`` means a perfect observer (same as ``actuator``).
+    amplifier : AmplifierParams
+        Voltage limits and DAC.
+    sensor : SensorParams
+        Noise, bandwidth, ADC, delay and seed.
+    controller : {"rmrac", "pid", "open"}
+        Feedback law; ``"open"`` applies ``feedforward.gain * r``.
+    rmrac, pid, feedforward : parameter sets
+        Parameters of each controller.
+    shaper : {"none", "zv", "zvd", "zvdd", "ei"}
+        Input shaper on the desired displacement (default ``"zvd"``, the paper's ZVDS).
+    shaper_model : StageParams or None
+        Model the shaper is designed for; ``None`` means the true stage.
+    shaper_method : {"split", "round"}
+        How impulse times are put on the sample grid.
+    linearize : bool
+        Feedforward hysteresis linearisation on (eq. 8).
+    """
+
+    sample_rate_hz: float = 50e3
+    stage: StageParams = field(default_factory=StageParams)
+    actuator: BoucWenParams = field(default_factory=BoucWenParams)
+    observer: BoucWenParams | None = None
+    amplifier: AmplifierParams = field(default_factory=AmplifierParams)
+    sensor: SensorParams = field(default_factory=SensorParams)
+    controller: str = "rmrac"
+    rmrac: RMRACParams = field(default_factory=RMRACParams)
+    pid: PIDParams = field(default_factory=PIDParams)
+    feedforward: FeedforwardParams = field(default_factory=FeedforwardParams)
+    shaper: str = "zvd"
+    shaper_model: StageParams | None = None
+    shaper_method: str = "split"
+    linearize: bool = True
+
+    def __post_init__(self) -> None:
+        check_sample_rate(self.sample_rate_hz, self.stage)
+        check_choice("controller", self.controller, tuple(MODES))
+        check_choice("shaper", self.shaper, SHAPER_NAMES)
+        check_choice("shaper_method", self.shaper_method, ("split", "round"))
+
+    @property
+    def sample_time(self) -> float:
+        """Control period, s."""
+        return 1.0 / self.sample_rate_hz
+
+    @property
+    def observer_params(self) -> BoucWenParams:
+        """The observer's model (the actuator's when no mismatch is set)."""
+        return self.observer if self.observer is not None else self.actuator
+
+    def shaper_taps(self) -> np.ndarray:
+        """FIR taps of the digitised shaper at the control rate ([1.0] when off)."""
+        if self.shaper == "none":
+            return np.ones(1)
+        model = self.shaper_model or self.stage
+        amps, times = design(self.shaper, model.natural_frequency_hz, model.zeta)
+        return digitize(amps, times, self.sample_rate_hz, method=self.shaper_method)
+
+    def controller_params(self) -> tuple[np.ndarray, np.ndarray]:
+        """(parameter vector, initial state) of the selected controller's kernel."""
+        dt = self.sample_time
+        if self.controller == "rmrac":
+            return self.rmrac.as_array(dt), self.rmrac.initial_state()
+        if self.controller == "pid":
+            return self.pid.as_array(dt), self.pid.initial_state()
+        return self.feedforward.as_array(), np.zeros(1)
+
+
+@njit(cache=True)
+def controller_chain_step(
+    taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
+    x_d, y, dt,
+):
+    """Controller side of one sample: x_d, y -> (r, xm, u, u_a, saturated).
+
+    Shaper, reference model, controller, linearizer, amplifier, observer, in that order. All
+    states are updated in place.
+    """
+    r = fir_step(taps, shaper_buf, x_d) / r_scale
+    xm = s_ref[0]
+    u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt)
+    second_order_step(Adm, Bdm, s_ref, r, 0.0)
+    u_ff = linearize(p_obs, s_obs, u) if lin_on else u
+    u_a, saturated = amplifier_step(amp_p, u_ff)
+    if lin_on:
+        bouc_wen_step(p_obs, s_obs, u_a, dt)
+    report_saturation(mode, cs, saturated)
+    return r, xm, u, u_a, saturated
+
+
+@njit(cache=True)
+def plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f, dt):
+    """Plant side of one sample: actuator then stage; returns the hysteresis h (m)."""
+    h = bouc_wen_step(p_act, s_act, u_a, dt)
+    v = actuator_displacement(p_act, u_a, h) / p_act[P_KV]
+    second_order_step(Ad, Bd, s_stage, v, f)
+    return h
+
+
+@njit(cache=True)
+def run_kernel(
+    x_d, f, noise, dt, taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on,
+    p_obs, s_obs, amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
+):
+    """Run the loop over a whole record; fills ``out`` (n x N_OUT). States end updated."""
+    for k in range(x_d.shape[0]):
+        x = s_stage[0]
+        y = sensor_step(sens_p, s_sens, x, noise[k])
+        r, xm, u, u_a, sat = controller_chain_step(
+            taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
+            amp_p, x_d[k], y, dt,
+        )
+        h = plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
+        out[k, 0] = r
+        out[k, 1] = xm
+        out[k, 2] = x
+        out[k, 3] = y
+        out[k, 4] = u
+        out[k, 5] = u_a
+        out[k, 6] = h
+        out[k, 7] = s_obs[0]
+        if mode == 2:
+            out[k, 8] = cs[S_PHI0]
+            out[k, 9] = cs[S_PHI1]
+            out[k, 10] = cs[S_PHI2]
+            out[k, 11] = cs[S_EHAT]
+        out[k, 12] = 1.0 if sat else 0.0
+
+
+@dataclass
+class LoopResult:
+    """Signals of one run, SI units, one sample per control period.
+
+    Attributes
+    ----------
+    t : ndarray
+        Time, s.
+    x_d, x_m, x, y : ndarray
+        Desired, reference-model, true and measured displacement, m.
+    r : ndarray
+        Command after the shaper, V.
+    u, u_a : ndarray
+        Controller output and applied voltage, V.
+    h, h_hat : ndarray
+        True and observed hysteresis displacement, m.
+    phi0, phi1, phi2, e_hat : ndarray
+        RMRAC gains and filtered error (zero for other controllers).
+    saturated : ndarray
+        1 where the amplifier saturated.
+    config : LoopConfig
+        The configuration that produced the run.
+    """
+
+    t: np.ndarray
+    x_d: np.ndarray
+    r: np.ndarray
+    x_m: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    u_a: np.ndarray
+    h: np.ndarray
+    h_hat: np.ndarray
+    phi0: np.ndarray
+    phi1: np.ndarray
+    phi2: np.ndarray
+    e_hat: np.ndarray
+    saturated: np.ndarray
+    config: LoopConfig | None = None
+
+    def as_array(self) -> np.ndarray:
+        """All signals as columns (n x len(SIGNALS)), in the order of :data:`SIGNALS`."""
+        return np.column_stack([getattr(self, name) for name in SIGNALS])
+
+    def final_gains(self) -> tuple[float, float, float]:
+        """RMRAC gains at the end of the run."""
+        return float(self.phi0[-1]), float(self.phi1[-1]), float(self.phi2[-1])
+
+    def to_npz(self, path: str | Path) -> Path:
+        """Write every signal to a compressed NPZ file; return the path."""
+        path = Path(path)
+        np.savez_compressed(path, **{name: getattr(self, name) for name in SIGNALS})
+        return path
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write every signal to CSV with a header naming signals and SI units; return the path."""
+        path = Path(path)
+        units = {"t": "s", "r": "V", "u": "V", "u_a": "V", "phi0": "1", "phi1": "V/m",
+                 "phi2": "V s/m", "saturated": "1"}
+        header = [f"{n} [{units.get(n, 'm')}]" for n in SIGNALS]
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(self.as_array().tolist())
+        return path
+
+
+class _ChainArrays:
+    """Parameter and state arrays of the controller side, built from a configuration."""
+
+    def __init__(self, config: LoopConfig) -> None:
+        dt = config.sample_time
+        self.config = config
+        self.dt = dt
+        self.taps = config.shaper_taps()
+        self.shaper_buf = np.zeros(self.taps.shape[0])
+        self.r_scale = config.rmrac.r_scale
+        self.Adm, self.Bdm = config.rmrac.reference.discretize(dt)
+        self.s_ref = np.zeros(2)
+        self.mode = MODES[config.controller]
+        self.cp, self.cs = config.controller_params()
+        self.lin_on = bool(config.linearize)
+        self.p_obs = config.observer_params.as_array()
+        self.s_obs = np.zeros(2)
+        self.amp_p = config.amplifier.as_array()
+
+    def reset(self) -> None:
+        self.shaper_buf[:] = 0.0
+        self.s_ref[:] = 0.0
+        self.cs[:] = self.config.controller_params()[1]
+        self.s_obs[:] = 0.0
+
+
+class ControllerChain(_ChainArrays):
+    """The controller side of the loop for a real-time loop: ``u_a = chain.step(x_d, y)``.
+
+    Shaper, reference model, controller, linearizer and amplifier limits/DAC in one compiled
+    call per sample (the same kernel the simulation loop runs).
+
+    Parameters
+    ----------
+    config : LoopConfig
+        Configuration (the plant fields are not used, except to design the shaper when
+        ``shaper_model`` is None).
+
+    Examples
+    --------
+    >>> chain = ControllerChain(LoopConfig())
+    >>> u_a = chain.step(x_d=1e-6, y=0.0)   # volts to write to the DAC
+    """
+
+    def __init__(self, config: LoopConfig | None = None) -> None:
+        super().__init__(config or LoopConfig())
+        self.last = (0.0, 0.0, 0.0, 0.0, False)
+
+    def step(self, x_d: float, y: float) -> float:
+        """Applied voltage (V) for desired displacement ``x_d`` and measurement ``y`` (m)."""
+        self.last = controller_chain_step(
+            self.taps, self.shaper_buf, self.r_scale, self.Adm, self.Bdm, self.s_ref,
+            self.mode, self.cp, self.cs, self.lin_on, self.p_obs, self.s_obs, self.amp_p,
+            float(x_d), float(y), self.dt,
+        )
+        return self.last[3]
+
+
+def simulate(
+    config: LoopConfig,
+    x_d: np.ndarray,
+    disturbance: np.ndarray | None = None,
+) -> LoopResult:
+    """Simulate one axis following desired displacement ``x_d`` (m), one sample per period.
+
+    Parameters
+    ----------
+    config : LoopConfig
+        The run's configuration.
+    x_d : ndarray
+        Desired displacement at the control rate, m (1-D, at least 2 samples, finite).
+    disturbance : ndarray, optional
+        Disturbance f at each sample (same length), in the units of the stage's b1.
+
+    Returns
+    -------
+    LoopResult
+        Every signal of the run. The same configuration (seed included) gives the same
+        result, bit for bit.
+    """
+    x_d = np.ascontiguousarray(x_d, dtype=float)
+    if x_d.ndim != 1 or x_d.shape[0] < 2:
+        raise ValueError(f"x_d must be a 1-D array of at least 2 samples, got shape {x_d.shape}")
+    if not np.all(np.isfinite(x_d)):
+        raise ValueError("x_d contains NaN or infinite values")
+    n = x_d.shape[0]
+    if disturbance is None:
+        f = np.zeros(n)
+    else:
+        f = np.ascontiguousarray(disturbance, dtype=float)
+        if f.shape != x_d.shape or not np.all(np.isfinite(f)):
+            raise ValueError("disturbance must be finite and have the shape of x_d")
+    dt = config.sample_time
+    chain = _ChainArrays(config)
+    p_act = config.actuator.as_array()
+    s_act = np.zeros(2)
+    Ad, Bd = config.stage.discretize(dt)
+    s_stage = np.zeros(2)
+    sens_p = config.sensor.as_array(dt)
+    s_sens = np.zeros(2)
+    noise = config.sensor.noise(n)
+    out = np.zeros((n, N_OUT))
+    run_kernel(
+        x_d, f, noise, dt, chain.taps, chain.shaper_buf, chain.r_scale, chain.Adm, chain.Bdm,
+        chain.s_ref, chain.mode, chain.cp, chain.cs, chain.lin_on, chain.p_obs, chain.s_obs,
+        chain.amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
+    )
+    t = np.arange(n) * dt
+    cols = {name: out[:, i].copy() for name, i in _COL.items()}
+    return LoopResult(t=t, x_d=x_d.copy(), config=config, **cols)
+
+
+def shaper_for(config: LoopConfig) -> InputShaper:
+    """The configuration's shaper as a block object."""
+    return InputShaper(config.shaper_taps())
+
+
+def open_loop_gain(config: LoopConfig) -> float:
+    """Feedforward gain that makes the open loop track x_d statically: r_scale / stage DC gain."""
+    return check_positive("r_scale", config.rmrac.r_scale) / config.stage.dc_gain
+
+
+__all__ = [
+    "LoopConfig",
+    "LoopResult",
+    "ControllerChain",
+    "SIGNALS",
+    "simulate",
+    "controller_chain_step",
+    "plant_step",
+    "run_kernel",
+    "open_loop_gain",
+    "shaper_for",
+]

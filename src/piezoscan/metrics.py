@@ -1,0 +1,99 @@
+"""Scores of a run: MACE and MRCE (eq. 45), RMS, evaluation windows, loop width, vibration.
+
+    MACE = max |x(t) - x_m(t)|,   MRCE = MACE / x_FS * 100 %,   x_FS = max of the desired x.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _as_mask(n: int, mask: np.ndarray | None) -> np.ndarray:
+    if mask is None:
+        return np.ones(n, dtype=bool)
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != (n,):
+        raise ValueError(f"mask has shape {mask.shape}, expected ({n},)")
+    if not mask.any():
+        raise ValueError("the evaluation window selects no sample")
+    return mask
+
+
+def mace(x: np.ndarray, x_ref: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Maximum absolute control error, eq (45), over the samples selected by ``mask``."""
+    err = np.asarray(x, dtype=float) - np.asarray(x_ref, dtype=float)
+    return float(np.max(np.abs(err[_as_mask(err.shape[0], mask)])))
+
+
+def mrce(mace_value: float, x_fs: float) -> float:
+    """Maximum relative control error in percent of the full scale ``x_fs``, eq (45)."""
+    if not x_fs > 0.0:
+        raise ValueError(f"x_fs = {x_fs!r} must be > 0")
+    return 100.0 * mace_value / x_fs
+
+
+def rms_error(x: np.ndarray, x_ref: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Root-mean-square error over the samples selected by ``mask``."""
+    err = np.asarray(x, dtype=float) - np.asarray(x_ref, dtype=float)
+    return float(np.sqrt(np.mean(err[_as_mask(err.shape[0], mask)] ** 2)))
+
+
+def window(t: np.ndarray, start: float, stop: float = np.inf) -> np.ndarray:
+    """Mask of the samples with ``start <= t < stop``."""
+    t = np.asarray(t, dtype=float)
+    return (t >= start) & (t < stop)
+
+
+def exclude_after(t: np.ndarray, events: np.ndarray, duration: float) -> np.ndarray:
+    """Mask that drops ``duration`` seconds after each event time (e.g. square-wave edges)."""
+    t = np.asarray(t, dtype=float)
+    keep = np.ones(t.shape[0], dtype=bool)
+    for te in np.asarray(events, dtype=float):
+        keep &= ~((t >= te) & (t < te + duration))
+    return keep
+
+
+def loop_width(u: np.ndarray, x: np.ndarray, n_grid: int = 200) -> float:
+    """Hysteresis loop width as a fraction of the output span.
+
+    The largest vertical gap between the ascending and descending branches of one closed loop
+    (``u`` rising then falling, or the reverse), over a common voltage grid, divided by the span
+    of ``x``. Pass exactly one period of a periodic input.
+
+    Parameters
+    ----------
+    u, x : ndarray
+        Input and output over one period.
+    n_grid : int
+        Grid points for the comparison.
+    """
+    u = np.asarray(u, dtype=float)
+    x = np.asarray(x, dtype=float)
+    i_max = int(np.argmax(u))
+    i_min = int(np.argmin(u))
+    lo, hi = sorted((i_min, i_max))
+    b1 = slice(lo, hi + 1)
+    b2 = np.r_[hi: u.shape[0], 0: lo + 1]
+    u1, x1 = u[b1], x[b1]
+    u2, x2 = u[b2], x[b2]
+    grid = np.linspace(u.min(), u.max(), n_grid)[1:-1]
+    o1 = np.argsort(u1, kind="stable")
+    o2 = np.argsort(u2, kind="stable")
+    g1 = np.interp(grid, u1[o1], x1[o1])
+    g2 = np.interp(grid, u2[o2], x2[o2])
+    span = float(x.max() - x.min())
+    if span <= 0.0:
+        raise ValueError("the output does not move: no loop to measure")
+    return float(np.max(np.abs(g1 - g2)) / span)
+
+
+def residual_vibration_amplitude(
+    t: np.ndarray, x: np.ndarray, start: float, stop: float
+) -> float:
+    """Peak deviation of ``x`` from its final value (mean of the last 10 %) in [start, stop)."""
+    m = window(t, start, stop)
+    seg = np.asarray(x, dtype=float)[m]
+    if seg.shape[0] < 10:
+        raise ValueError("the vibration window holds fewer than 10 samples")
+    final = float(np.mean(seg[-max(1, seg.shape[0] // 10):]))
+    return float(np.max(np.abs(seg - final)))

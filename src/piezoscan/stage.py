@@ -1,0 +1,398 @@
+"""Stage axis dynamics, amplifier and sensor (paper Sec. II and eq. 41).
+
+One axis of the platform is the lightly damped second-order system of eq (41)::
+
+    X'' + a1 X' + a0 X = b0 v + b1 f
+
+driven by the actuator displacement expressed in volts, v = x_pa / kv (MATH.md section 3), and a
+disturbance f. It is discretised exactly for a zero-order-held input. The amplifier limits and
+quantises the voltage (the controller board's DAC); the sensor adds seeded white noise, a
+first-order bandwidth, ADC quantisation and an optional one-sample delay.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from .validation import check_finite, check_int_range, check_positive, check_range
+
+
+@dataclass(frozen=True)
+class StageParams:
+    """Second-order axis model X'' + a1 X' + a0 X = b0 v + b1 f (SI).
+
+    Parameters
+    ----------
+    a0 : float
+        Stiffness term, 1/s^2 (> 0). Paper eq (41): 6.423e7.
+    a1 : float
+        Damping term, 1/s (> 0, underdamped: a1 < 2 sqrt(a0)). Paper: 721.2.
+    b0 : float
+        Input gain, m/(V s^2) (> 0). Paper: 15.234, a DC gain b0 / a0 = 0.2372 um/V.
+    b1 : float
+        Disturbance gain, per unit of f. Paper: 1.796.
+
+    Notes
+    -----
+    The paper states the damping ratio as 0.025, but eq (41) gives 0.0450 (MATH.md
+    section 2); the coefficients of eq (41) are used as they are.
+    """
+
+    a0: float = 6.423e7
+    a1: float = 721.2
+    b0: float = 15.234
+    b1: float = 1.796
+
+    def __post_init__(self) -> None:
+        check_positive("a0", self.a0)
+        check_positive("a1", self.a1)
+        check_positive("b0", self.b0)
+        check_finite("b1", self.b1)
+        if self.a1 >= 2.0 * math.sqrt(self.a0):
+            raise ValueError(
+                f"a1 = {self.a1:g} gives damping ratio {self.zeta:g}; the stage model must be "
+                "underdamped (damping ratio in (0, 1))"
+            )
+
+    @classmethod
+    def paper(cls) -> StageParams:
+        """The X axis of the paper, eq (41)."""
+        return cls()
+
+    @classmethod
+    def from_modal(
+        cls,
+        natural_frequency_hz: float,
+        damping_ratio: float,
+        dc_gain_m_per_v: float,
+        disturbance_gain: float = 0.0,
+    ) -> StageParams:
+        """Build from natural frequency (Hz, undamped), damping ratio (0-1) and DC gain (m/V)."""
+        f = check_positive("natural_frequency_hz", natural_frequency_hz)
+        z = check_range("damping_ratio", damping_ratio, 0.0, 1.0, low_open=True, high_open=True)
+        g = check_positive("dc_gain_m_per_v", dc_gain_m_per_v)
+        wn = 2.0 * math.pi * f
+        return cls(a0=wn * wn, a1=2.0 * z * wn, b0=g * wn * wn, b1=disturbance_gain)
+
+    @classmethod
+    def from_physical(
+        cls,
+        mass_kg: float,
+        damping_n_s_per_m: float,
+        stiffness_n_per_m: float,
+        magnification: float,
+        force_per_volt_n_per_v: float,
+    ) -> StageParams:
+        """Build from eqs (1)-(2): m0 X'' + c0 X' + k0 X = Fp / M with Fp = kF v.
+
+        Parameters
+        ----------
+        mass_kg, damping_n_s_per_m, stiffness_n_per_m : float
+            m0, c0, k0 of eq (1), all > 0.
+        magnification : float
+            M of eq (2) (> 0): the force transmitted to the stage is Fp / M.
+        force_per_volt_n_per_v : float
+            Actuator force per volt (> 0), N/V.
+        """
+        m = check_positive("mass_kg", mass_kg)
+        c = check_positive("damping_n_s_per_m", damping_n_s_per_m)
+        k = check_positive("stiffness_n_per_m", stiffness_n_per_m)
+        M = check_positive("magnification", magnification)
+        kf = check_positive("force_per_volt_n_per_v", force_per_volt_n_per_v)
+        return cls(a0=k / m, a1=c / m, b0=kf / (M * m), b1=1.0 / m)
+
+    @property
+    def wn(self) -> float:
+        """Undamped natural frequency, rad/s."""
+        return math.sqrt(self.a0)
+
+    @property
+    def natural_frequency_hz(self) -> float:
+        """Undamped natural frequency, Hz."""
+        return self.wn / (2.0 * math.pi)
+
+    @property
+    def zeta(self) -> float:
+        """Damping ratio."""
+        return self.a1 / (2.0 * self.wn)
+
+    @property
+    def damped_period(self) -> float:
+        """Damped period of the free vibration, s."""
+        return 2.0 * math.pi / (self.wn * math.sqrt(1.0 - self.zeta**2))
+
+    @property
+    def dc_gain(self) -> float:
+        """Static gain from v to X, m/V."""
+        return self.b0 / self.a0
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Continuous state space (A, B, C, D) with state [X, X'] and inputs [v, f]."""
+        A = np.array([[0.0, 1.0], [-self.a0, -self.a1]])
+        B = np.array([[0.0, 0.0], [self.b0, self.b1]])
+        C = np.array([[1.0, 0.0]])
+        D = np.zeros((1, 2))
+        return A, B, C, D
+
+    def discretize(self, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+        """Exact zero-order-hold discretisation: x[k+1] = Ad x[k] + Bd [v, f]."""
+        return zoh(*self.matrices()[:2], check_positive("sample_time", sample_time))
+
+    def to_statespace(self):
+        """The axis as a ``control.StateSpace`` with inputs ``v``, ``f`` and output ``x`` (m)."""
+        import control
+
+        A, B, C, D = self.matrices()
+        return control.ss(A, B, C, D, inputs=["v", "f"], outputs=["x"], states=["x", "xdot"])
+
+
+def zoh(A: np.ndarray, B: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of x' = A x + B u via the augmented exponential."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = scipy.linalg.expm(M * sample_time)
+    return np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:])
+
+
+@njit(cache=True)
+def second_order_step(Ad: np.ndarray, Bd: np.ndarray, s: np.ndarray, v: float, f: float) -> float:
+    """Advance a discretised second-order axis by one sample; return X before the update.
+
+    ``s`` = [X, X'] is updated in place to the next sample.
+    """
+    x = s[0]
+    xd = s[1]
+    s[0] = Ad[0, 0] * x + Ad[0, 1] * xd + Bd[0, 0] * v + Bd[0, 1] * f
+    s[1] = Ad[1, 0] * x + Ad[1, 1] * xd + Bd[1, 0] * v + Bd[1, 1] * f
+    return x
+
+
+class StageAxis:
+    """One stage axis, stepped one zero-order-held sample at a time.
+
+    Parameters
+    ----------
+    params : StageParams
+        Axis model (paper eq. 41 by default).
+    sample_time : float
+        Control period, s. Must resolve the resonance: 1/sample_time > 2 * natural frequency.
+    """
+
+    def __init__(self, params: StageParams | None = None, sample_time: float = 2e-5) -> None:
+        self.params = params or StageParams()
+        self.sample_time = check_positive("sample_time", sample_time)
+        check_sample_rate(1.0 / self.sample_time, self.params)
+        self.Ad, self.Bd = self.params.discretize(self.sample_time)
+        self.state = np.zeros(2)
+
+    def reset(self, x: float = 0.0, xdot: float = 0.0) -> None:
+        """Set position (m) and velocity (m/s)."""
+        self.state[0] = check_finite("x", x)
+        self.state[1] = check_finite("xdot", xdot)
+
+    @property
+    def x(self) -> float:
+        """Current position, m."""
+        return float(self.state[0])
+
+    def step(self, v: float, f: float = 0.0) -> float:
+        """Hold input ``v`` (V) and disturbance ``f`` for one sample; return the position (m)."""
+        second_order_step(self.Ad, self.Bd, self.state, float(v), float(f))
+        return float(self.state[0])
+
+
+def check_sample_rate(sample_rate_hz: float, stage: StageParams) -> float:
+    """Raise ``ValueError`` unless the sample rate is above twice the stage resonance."""
+    fs = check_positive("sample_rate_hz", sample_rate_hz)
+    if fs <= 2.0 * stage.natural_frequency_hz:
+        raise ValueError(
+            f"sample_rate_hz = {fs:g} must exceed twice the stage resonance "
+            f"({2.0 * stage.natural_frequency_hz:.1f} Hz)"
+        )
+    return fs
+
+
+# ---------------------------------------------------------------------------------------------
+# Amplifier
+
+
+@dataclass(frozen=True)
+class AmplifierParams:
+    """Voltage amplifier with the controller board's DAC.
+
+    Parameters
+    ----------
+    u_min, u_max : float
+        Output voltage limits, V (default 0-150 V, a unipolar piezo amplifier).
+    dac_bits : int
+        DAC resolution over [u_min, u_max]; 0 means no quantisation (default 16).
+    """
+
+    u_min: float = 0.0
+    u_max: float = 150.0
+    dac_bits: int = 16
+
+    def __post_init__(self) -> None:
+        check_finite("u_min", self.u_min)
+        check_finite("u_max", self.u_max)
+        if self.u_max <= self.u_min:
+            raise ValueError(f"u_max = {self.u_max:g} must be greater than u_min = {self.u_min:g}")
+        check_int_range("dac_bits", self.dac_bits, 0, 32)
+
+    @property
+    def lsb(self) -> float:
+        """Voltage step of the DAC, V (0 when not quantised)."""
+        if self.dac_bits == 0:
+            return 0.0
+        return (self.u_max - self.u_min) / (2.0**self.dac_bits - 1.0)
+
+    def as_array(self) -> np.ndarray:
+        """Parameter vector [u_min, u_max, lsb] for the kernels."""
+        return np.array([self.u_min, self.u_max, self.lsb])
+
+
+@njit(cache=True)
+def amplifier_step(p: np.ndarray, u: float) -> tuple[float, bool]:
+    """Limit and quantise the command; return (applied voltage, saturated)."""
+    saturated = False
+    if u > p[1]:
+        u = p[1]
+        saturated = True
+    elif u < p[0]:
+        u = p[0]
+        saturated = True
+    if p[2] > 0.0:
+        u = p[0] + np.round((u - p[0]) / p[2]) * p[2]
+    return u, saturated
+
+
+class Amplifier:
+    """Voltage limits and DAC quantisation, one sample at a time."""
+
+    def __init__(self, params: AmplifierParams | None = None) -> None:
+        self.params = params or AmplifierParams()
+        self._p = self.params.as_array()
+        self.saturated = False
+
+    def reset(self) -> None:
+        """Clear the saturation flag."""
+        self.saturated = False
+
+    def step(self, u: float) -> float:
+        """Applied voltage for command ``u`` (V); sets :attr:`saturated`."""
+        ua, self.saturated = amplifier_step(self._p, float(u))
+        return ua
+
+
+# ---------------------------------------------------------------------------------------------
+# Sensor
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Displacement sensor: noise, bandwidth, ADC and delay.
+
+    Parameters
+    ----------
+    noise_rms : float
+        White measurement noise, m rms (>= 0; default 1 nm).
+    bandwidth_hz : float
+        First-order sensor bandwidth, Hz; 0 means unlimited (default).
+    adc_bits : int
+        ADC resolution over [range_min, range_max]; 0 means no quantisation (default 16).
+    range_min, range_max : float
+        Measurement range of the ADC, m (default -50 um to +50 um; clipped outside).
+    delay_samples : int
+        Extra transport delay, 0 or 1 samples.
+    seed : int
+        Seed of the noise generator (same seed, same run).
+    """
+
+    noise_rms: float = 1e-9
+    bandwidth_hz: float = 0.0
+    adc_bits: int = 16
+    range_min: float = -50e-6
+    range_max: float = 50e-6
+    delay_samples: int = 0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_range("noise_rms", self.noise_rms, 0.0)
+        check_range("bandwidth_hz", self.bandwidth_hz, 0.0)
+        check_int_range("adc_bits", self.adc_bits, 0, 32)
+        check_finite("range_min", self.range_min)
+        check_finite("range_max", self.range_max)
+        if self.range_max <= self.range_min:
+            raise ValueError(
+                f"range_max = {self.range_max:g} must be greater than range_min = "
+                f"{self.range_min:g}"
+            )
+        check_int_range("delay_samples", self.delay_samples, 0, 1)
+        check_int_range("seed", self.seed, 0, 2**63 - 1)
+
+    @property
+    def lsb(self) -> float:
+        """Resolution of the ADC, m (0 when not quantised)."""
+        if self.adc_bits == 0:
+            return 0.0
+        return (self.range_max - self.range_min) / (2.0**self.adc_bits - 1.0)
+
+    def as_array(self, sample_time: float) -> np.ndarray:
+        """Parameter vector [alpha, lsb, range_min, range_max, delay] for the kernels."""
+        alpha = 0.0
+        if self.bandwidth_hz > 0.0:
+            alpha = math.exp(-2.0 * math.pi * self.bandwidth_hz * sample_time)
+        return np.array(
+            [alpha, self.lsb, self.range_min, self.range_max, float(self.delay_samples)]
+        )
+
+    def noise(self, n: int) -> np.ndarray:
+        """The first ``n`` noise samples of this seed, m (what the sensor object draws in turn)."""
+        return np.random.default_rng(self.seed).standard_normal(n) * self.noise_rms
+
+
+@njit(cache=True)
+def sensor_step(p: np.ndarray, s: np.ndarray, x: float, noise: float) -> float:
+    """Measure position ``x`` (m) with additive ``noise`` (m); return the reading y (m).
+
+    ``s`` = [filter state, delayed reading] is updated in place.
+    """
+    s[0] = p[0] * s[0] + (1.0 - p[0]) * x
+    y = s[0] + noise
+    if y > p[3]:
+        y = p[3]
+    elif y < p[2]:
+        y = p[2]
+    if p[1] > 0.0:
+        y = p[2] + np.round((y - p[2]) / p[1]) * p[1]
+    if p[4] > 0.0:
+        y, s[1] = s[1], y
+    return y
+
+
+class Sensor:
+    """Displacement sensor with seeded noise, stepped one sample at a time."""
+
+    def __init__(self, params: SensorParams | None = None, sample_time: float = 2e-5) -> None:
+        self.params = params or SensorParams()
+        self.sample_time = check_positive("sample_time", sample_time)
+        self._p = self.params.as_array(self.sample_time)
+        self.state = np.zeros(2)
+        self.reset()
+
+    def reset(self, x: float = 0.0) -> None:
+        """Restart the noise sequence from the seed, and rest the filter and delay at ``x`` (m)."""
+        self._rng = np.random.default_rng(self.params.seed)
+        self.state[:] = (x, x)
+
+    def step(self, x: float) -> float:
+        """Reading (m) of true position ``x`` (m)."""
+        noise = self._rng.standard_normal() * self.params.noise_rms
+        return sensor_step(self._p, self.state, float(x), noise)

@@ -1,0 +1,94 @@
+"""Parameter checks shared by every block: one-line errors naming the parameter.
+
+Every public parameter set is validated on construction with these helpers, so a bad value
+fails where it is given, with a message that names the parameter, the value and what is
+allowed.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def check_finite(name: str, value: float) -> float:
+    """Return ``value`` as float, or raise ``ValueError`` if it is NaN or infinite.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name used in the message.
+    value : float
+        Value to check.
+
+    Returns
+    -------
+    float
+        The value.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} = {value!r} must be finite")
+    return v
+
+
+def check_range(
+    name: str,
+    value: float,
+    low: float = -math.inf,
+    high: float = math.inf,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
+    """Return ``value`` if it is finite and inside the interval, else raise ``ValueError``.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name used in the message.
+    value : float
+        Value to check.
+    low, high : float
+        Interval bounds (infinite bounds are allowed).
+    low_open, high_open : bool
+        Whether the bounds are excluded.
+
+    Returns
+    -------
+    float
+        The value.
+    """
+    v = check_finite(name, value)
+    bad_low = v <= low if low_open else v < low
+    bad_high = v >= high if high_open else v > high
+    if bad_low or bad_high:
+        lb = "(" if low_open else "["
+        hb = ")" if high_open else "]"
+        raise ValueError(f"{name} = {value!r} is outside {lb}{low:g}, {high:g}{hb}")
+    return v
+
+
+def check_positive(name: str, value: float) -> float:
+    """Return ``value`` if it is finite and strictly positive, else raise ``ValueError``."""
+    return check_range(name, value, 0.0, math.inf, low_open=True)
+
+
+def check_int_range(name: str, value: int, low: int, high: int) -> int:
+    """Return ``value`` if it is an integer in ``[low, high]``, else raise ``ValueError``."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or int(value) != value:
+        raise ValueError(f"{name} = {value!r} must be an integer in [{low}, {high}]")
+    v = int(value)
+    if not low <= v <= high:
+        raise ValueError(f"{name} = {value!r} is outside [{low}, {high}]")
+    return v
+
+
+def check_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
+    """Return ``value`` if it is one of ``choices``, else raise ``ValueError``."""
+    if value not in choices:
+        allowed = ", ".join(repr(c) for c in choices)
+        raise ValueError(f"{name} = {value!r} is not one of {allowed}")
+    return value
