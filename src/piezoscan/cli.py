@@ -14,7 +14,6 @@ from . import __version__
 
 COMMANDS = {
     "reproduce": ("piezoscan.cli_reproduce", "run the paper's experiments and print Table I"),
-    "simulate": ("piezoscan.cli_simulate", "run a scenario file (TOML) and write results"),
 }
 """Command name -> (module, one-line help)."""
 

@@ -90,10 +90,14 @@ def loop_width(u: np.ndarray, x: np.ndarray, n_grid: int = 200) -> float:
 def residual_vibration_amplitude(
     t: np.ndarray, x: np.ndarray, start: float, stop: float
 ) -> float:
-    """Peak deviation of ``x`` from its final value (mean of the last 10 %) in [start, stop)."""
+    """Peak deviation of ``x`` from its least-squares straight line over [start, stop).
+
+    The line removes the settled value and any slow drift (creep), leaving the vibration.
+    """
     m = window(t, start, stop)
+    tt = np.asarray(t, dtype=float)[m]
     seg = np.asarray(x, dtype=float)[m]
     if seg.shape[0] < 10:
         raise ValueError("the vibration window holds fewer than 10 samples")
-    final = float(np.mean(seg[-max(1, seg.shape[0] // 10):]))
-    return float(np.max(np.abs(seg - final)))
+    coef = np.polyfit(tt - tt[0], seg, 1)
+    return float(np.max(np.abs(seg - np.polyval(coef, tt - tt[0]))))

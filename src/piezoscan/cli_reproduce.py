@@ -1,0 +1,78 @@
+"""``piezoscan reproduce``: the paper's experiments, Table I beside the paper's, every figure."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .progress import Progress
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the options of ``reproduce``."""
+    parser.add_argument("--out", default="results", metavar="DIR",
+                        help="folder for the figures and the JSON report (default: results)")
+    parser.add_argument("--json", metavar="FILE",
+                        help="write every number to FILE (default: DIR/reproduce.json)")
+    parser.add_argument("--model", metavar="FILE",
+                        help="take the actuator and stage from an identified model file (TOML)")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run every experiment, print Table I, write the figures and the JSON report."""
+    from . import paper, plots
+
+    setup = paper.PaperSetup()
+    if args.model:
+        from .identify.model_file import load_model
+
+        actuator, stage, _ = load_model(Path(args.model))
+        setup = paper.PaperSetup(actuator=actuator, stage=stage)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    json_path = Path(args.json) if args.json else out / "reproduce.json"
+
+    steps = 2 + len(paper.EXPERIMENTS) + 1
+    bar = Progress(steps, enabled=not args.quiet)
+    t0 = time.perf_counter()
+    bar.advance("compiling and running the open loop")
+    ol = paper.run_open_loop(setup)
+    table = {}
+    for name, exp in paper.EXPERIMENTS.items():
+        bar.advance(f"closed loop: {exp.title}")
+        table[name] = paper.run_experiment(name, setup)
+    rep = paper.report(setup, ol, table)
+    rep["elapsed_s"] = time.perf_counter() - t0
+
+    bar.advance("figures")
+    figures = {
+        "fig02_03_07_08_hysteresis.png": plots.hysteresis_loops(ol, setup.actuator.kv,
+                                                                setup.actuator.x0),
+        "fig04_05_residual_vibration.png": plots.residual_vibration(ol),
+        "fig14_triangle_sine.png": plots.experiment(table["triangle_sine"]),
+        "fig15_square.png": plots.experiment(table["square"]),
+        "fig16_nonperiodic.png": plots.experiment(table["nonperiodic"]),
+        "table1.png": plots.table1(rep),
+    }
+    rep["figures"] = [str(plots.save(fig, out / name)) for name, fig in figures.items()]
+    bar.advance("report")
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(rep, indent=2))
+    bar.close()
+
+    print(paper.format_table1(rep))
+    olr = rep["open_loop"]
+    print(
+        f"open loop: 10 Hz loop width {olr['loop_width_pct']['raw']:.2f} % raw [paper 11.6 %], "
+        f"{olr['loop_width_pct']['linearized']:.2f} % linearised; residual vibration "
+        f"{olr['residual_vibration']['unshaped_um']:.3f} um unshaped, "
+        f"{olr['residual_vibration']['shaped_um']:.4f} um with ZVD"
+    )
+    print(f"figures in {out}/, numbers in {json_path} ({rep['elapsed_s']:.1f} s)", file=sys.stderr)
+    return 0

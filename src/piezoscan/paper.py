@@ -1,0 +1,366 @@
+"""The paper's parameter set and experiments: open-loop Figs. 2-8 and Table I (Figs. 14-16).
+
+Everything the paper fixes is taken from it (eqs 9, 41, 42, 43, 44, Q, lambda; MATH.md). What
+it leaves open is chosen here, stated once in :class:`PaperSetup` and reported with the results:
+
+- trajectories (figure time axes were lost): 5 Hz triangle then 5 Hz sine, 0-12 um; a 5 Hz
+  square, 0-12.5 um; a non-periodic sum of three incommensurate cosines (1.3, 2.9, 4.7 Hz),
+  0-22 um. x_FS = 12.0, 12.5, 22.0 um as in Table I;
+- the real rig's impairments, which the paper does not give: sensor noise, ADC, DAC, and an
+  observer that is a few per cent off the true actuator in every parameter;
+- the robust gain ks (|f|_M was lost);
+- evaluation windows: after the adaptive process in Fig. 14, outside the shaper delay after each
+  square edge in Fig. 15 ("without considering the delay period").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import metrics
+from . import references as ref
+from .control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
+from .hysteresis import BoucWenParams
+from .loop import LoopConfig, LoopResult, simulate
+from .stage import AmplifierParams, SensorParams, StageParams
+
+UM = 1e-6
+
+TABLE1_PAPER = {
+    "triangle_sine": {"rmrac": (0.062, 0.517), "pid": (0.21, 1.75), "x_fs_um": 12.0,
+                      "reduction_pct": 70.5},
+    "square": {"rmrac": (0.071, 0.568), "pid": (0.28, 2.24), "x_fs_um": 12.5,
+               "reduction_pct": 74.6},
+    "nonperiodic": {"rmrac": (0.091, 0.414), "pid": (0.32, 1.45), "x_fs_um": 22.0,
+                    "reduction_pct": 71.5},
+}
+"""Table I of the paper as MATH.md section 8 reads it: (MACE um, MRCE %) per controller."""
+
+PAPER_GAINS_EQ44 = PAPER_GAINS
+OBSERVER_MISMATCH = {"kv": 1.02, "A": 1.03, "beta": 0.97, "gamma": 1.03, "delta": 1.05}
+"""Factors by which the observer's parameters are off the true actuator's (documented choice)."""
+
+
+@dataclass(frozen=True)
+class PaperSetup:
+    """The rig of the experiments: the true plant, the impairments and the design choices.
+
+    Parameters
+    ----------
+    actuator, stage : parameter sets
+        The true actuator (eq. 9) and stage axis (eq. 41), or a user's identified model.
+    observer_mismatch : dict
+        Factors applied to the actuator's parameters to get the observer's (see
+        :data:`OBSERVER_MISMATCH`); ``{}`` is a perfect observer.
+    observer : BoucWenParams or None
+        An explicit observer model (overrides ``observer_mismatch``), e.g. an identified one.
+    shaper_model : StageParams or None
+        Model the ZVD is designed for; ``None``: the true stage.
+    sensor : SensorParams
+        Laser vibrometer as an ADC channel: 5 nm rms white noise over the 50 kHz loop
+        bandwidth, 16-bit ADC over +-50 um (1.5 nm LSB).
+    amplifier : AmplifierParams
+        0-150 V, 16-bit DAC.
+    ks : float
+        RMRAC robust gain, V (MATH.md: 0.1-0.6 V reproduce the paper's error levels).
+    sample_rate_hz : float
+        Control rate (50 kHz, MATH.md section 7).
+    score_on : {"measured", "true"}
+        Which displacement Table I is scored on: the paper could only score the measured one.
+    """
+
+    actuator: BoucWenParams = field(default_factory=BoucWenParams)
+    stage: StageParams = field(default_factory=StageParams)
+    observer_mismatch: dict = field(default_factory=lambda: dict(OBSERVER_MISMATCH))
+    observer: BoucWenParams | None = None
+    shaper_model: StageParams | None = None
+    sensor: SensorParams = field(
+        default_factory=lambda: SensorParams(noise_rms=5e-9, adc_bits=16, seed=2016)
+    )
+    amplifier: AmplifierParams = field(default_factory=AmplifierParams)
+    ks: float = 0.3
+    sample_rate_hz: float = 50e3
+    score_on: str = "measured"
+
+    def observer_params(self) -> BoucWenParams:
+        """The observer's model."""
+        if self.observer is not None:
+            return self.observer
+        return self.actuator.scaled(**self.observer_mismatch)
+
+    def config(self, controller: str, initial_gains=(0.0, 0.0, 0.0), **changes) -> LoopConfig:
+        """Loop configuration of one run of the experiments."""
+        cfg = LoopConfig(
+            sample_rate_hz=self.sample_rate_hz,
+            stage=self.stage,
+            actuator=self.actuator,
+            observer=self.observer_params(),
+            amplifier=self.amplifier,
+            sensor=self.sensor,
+            controller=controller,
+            rmrac=RMRACParams(ks=self.ks, initial_gains=tuple(initial_gains)),
+            pid=PIDParams(u_min=self.amplifier.u_min, u_max=self.amplifier.u_max),
+            shaper="zvd",
+            shaper_model=self.shaper_model,
+        )
+        return replace(cfg, **changes) if changes else cfg
+
+    def describe(self) -> dict:
+        """The choices of this setup, for the JSON report."""
+        s = self.sensor
+        return {
+            "sample_rate_hz": self.sample_rate_hz,
+            "sensor_noise_nm_rms": s.noise_rms * 1e9,
+            "sensor_adc_bits": s.adc_bits,
+            "sensor_range_um": [s.range_min / UM, s.range_max / UM],
+            "sensor_lsb_nm": s.lsb * 1e9,
+            "dac_bits": self.amplifier.dac_bits,
+            "amplifier_limits_v": [self.amplifier.u_min, self.amplifier.u_max],
+            "observer_mismatch": dict(self.observer_mismatch) if self.observer is None else
+            "explicit observer model",
+            "rmrac_ks_v": self.ks,
+            "scored_on": self.score_on,
+        }
+
+
+# ---------------------------------------------------------------------------------------------
+# Closed-loop experiments (Table I)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One row of Table I: a desired displacement, its scoring window and the RMRAC start."""
+
+    name: str
+    title: str
+    duration: float
+    desired: Callable[[np.ndarray], np.ndarray]
+    x_fs: float
+    rmrac_initial_gains: tuple[float, float, float]
+    window: Callable[[np.ndarray, PaperSetup], np.ndarray]
+    window_text: str
+
+
+def _triangle_sine(t: np.ndarray) -> np.ndarray:
+    half = 0.6
+    return np.where(
+        t < half, ref.triangle(t, 5.0, 0.0, 12.0 * UM), ref.sine(t - half, 5.0, 0.0, 12.0 * UM)
+    )
+
+
+def _square(t: np.ndarray) -> np.ndarray:
+    return ref.square(t, 5.0, 0.0, 12.5 * UM)
+
+
+def _nonperiodic(t: np.ndarray) -> np.ndarray:
+    return ref.multisine(t, (1.3, 2.9, 4.7), (1.0, 0.6, 0.4), 0.0, 22.0 * UM)
+
+
+SQUARE_EXCLUDE_PERIODS = 2.0
+"""Window dropped after each square edge, in damped periods of the stage: the ZVD's own
+delay (one period) plus one period for the reference model and loop to settle."""
+
+
+def _square_window(t: np.ndarray, setup: PaperSetup) -> np.ndarray:
+    model = setup.shaper_model or setup.stage
+    return metrics.exclude_after(
+        t, ref.square_edges(t, 5.0), SQUARE_EXCLUDE_PERIODS * model.damped_period
+    )
+
+
+EXPERIMENTS = {
+    "triangle_sine": Experiment(
+        "triangle_sine", "Triangle then sine (Fig. 14)", 1.2, _triangle_sine, 12.0 * UM,
+        (0.0, 0.0, 0.0), lambda t, s: metrics.window(t, 0.4),
+        "t >= 0.4 s (after the adaptive process; RMRAC starts from zero gains)",
+    ),
+    "square": Experiment(
+        "square", "Square (Fig. 15)", 0.6, _square, 12.5 * UM, PAPER_GAINS, _square_window,
+        f"all t except {SQUARE_EXCLUDE_PERIODS:g} damped periods after each edge "
+        "(the shaper delay and settling)",
+    ),
+    "nonperiodic": Experiment(
+        "nonperiodic", "Non-periodic (Fig. 16)", 1.2, _nonperiodic, 22.0 * UM, PAPER_GAINS,
+        lambda t, s: metrics.window(t, 0.0), "whole run",
+    ),
+}
+
+
+@dataclass
+class ExperimentResult:
+    """Both controllers on one experiment, with the scores of Table I."""
+
+    experiment: Experiment
+    runs: dict[str, LoopResult]
+    mask: np.ndarray
+    scores: dict[str, dict]
+    reduction_pct: float
+
+
+def score(result: LoopResult, mask: np.ndarray, x_fs: float, on: str = "measured") -> dict:
+    """MACE/MRCE (eq. 45) against the reference-model displacement, on measured and true x."""
+    measured = metrics.mace(result.y, result.x_m, mask)
+    true = metrics.mace(result.x, result.x_m, mask)
+    primary = measured if on == "measured" else true
+    return {
+        "mace_um": primary / UM,
+        "mrce_pct": metrics.mrce(primary, x_fs),
+        "mace_measured_um": measured / UM,
+        "mace_true_um": true / UM,
+        "rms_true_um": metrics.rms_error(result.x, result.x_m, mask) / UM,
+        "x_fs_um": x_fs / UM,
+    }
+
+
+def run_experiment(name: str, setup: PaperSetup | None = None) -> ExperimentResult:
+    """Run RMRAC and PID on one of :data:`EXPERIMENTS` and score them."""
+    setup = setup or PaperSetup()
+    exp = EXPERIMENTS[name]
+    t = ref.time_vector(exp.duration, setup.sample_rate_hz)
+    x_d = exp.desired(t)
+    mask = exp.window(t, setup)
+    runs = {
+        "rmrac": simulate(setup.config("rmrac", exp.rmrac_initial_gains), x_d),
+        "pid": simulate(setup.config("pid"), x_d),
+    }
+    scores = {k: score(r, mask, exp.x_fs, setup.score_on) for k, r in runs.items()}
+    for k, r in runs.items():
+        scores[k]["window_s"] = exp.window_text
+        scores[k]["saturated_samples"] = int(r.saturated.sum())
+    scores["rmrac"]["final_gains"] = list(runs["rmrac"].final_gains())
+    scores["pid"]["final_gains"] = None
+    red = 100.0 * (1.0 - scores["rmrac"]["mace_um"] / scores["pid"]["mace_um"])
+    return ExperimentResult(exp, runs, mask, scores, red)
+
+
+# ---------------------------------------------------------------------------------------------
+# Open-loop experiments (Figs. 2-8)
+
+
+@dataclass
+class OpenLoopResult:
+    """Open-loop runs: hysteresis loops (Figs. 2-3, 7-8) and residual vibration (Figs. 4-5)."""
+
+    sine_raw: LoopResult
+    sine_linearized: LoopResult
+    square_unshaped: LoopResult
+    square_shaped: LoopResult
+    period_mask: np.ndarray
+    loop_width_pct: dict[str, float]
+    platform_loop_width_pct: float
+    residual_vibration_um: dict[str, float]
+    vibration_window_s: tuple[float, float]
+
+
+def _voltage_run(setup: PaperSetup, voltage: np.ndarray, **changes) -> LoopResult:
+    """Apply a voltage record through the open loop (command r = voltage, gain 1)."""
+    cfg = setup.config("open", feedforward=FeedforwardParams(gain=1.0), **changes)
+    return simulate(cfg, voltage * cfg.rmrac.r_scale)
+
+
+def run_open_loop(setup: PaperSetup | None = None) -> OpenLoopResult:
+    """The open-loop figures: 10 Hz sine 0-100 V, and a 5 Hz square 0-50 V with and without ZVD."""
+    setup = setup or PaperSetup()
+    fs = setup.sample_rate_hz
+    t = ref.time_vector(0.3, fs)
+    v_sine = ref.sine(t, 10.0, 0.0, 100.0)
+    raw = _voltage_run(setup, v_sine, shaper="none", linearize=False)
+    lin = _voltage_run(setup, v_sine, shaper="none", linearize=True)
+    last = metrics.window(t, 0.2, 0.3)
+
+    def pa(res: LoopResult) -> np.ndarray:
+        return setup.actuator.kv * res.u_a + setup.actuator.x0 + res.h
+
+    widths = {
+        "raw": 100.0 * metrics.loop_width(raw.u[last], pa(raw)[last]),
+        "linearized": 100.0 * metrics.loop_width(lin.u[last], pa(lin)[last]),
+    }
+    platform = 100.0 * metrics.loop_width(raw.u[last], raw.x[last])
+
+    tq = ref.time_vector(0.2, fs)
+    v_sq = ref.square(tq, 5.0, 0.0, 50.0)
+    unshaped = _voltage_run(setup, v_sq, shaper="none")
+    shaped = _voltage_run(setup, v_sq, shaper="zvd")
+    td = (setup.shaper_model or setup.stage).damped_period
+    win = (td, td + 0.02)
+    vib = {
+        "unshaped_um": metrics.residual_vibration_amplitude(tq, unshaped.x, *win) / UM,
+        "shaped_um": metrics.residual_vibration_amplitude(tq, shaped.x, *win) / UM,
+    }
+    return OpenLoopResult(raw, lin, unshaped, shaped, last, widths, platform, vib, win)
+
+
+# ---------------------------------------------------------------------------------------------
+# Everything
+
+
+def reproduce(setup: PaperSetup | None = None, progress: Callable[[str], None] | None = None):
+    """Run every experiment; return (open-loop result, {name: ExperimentResult})."""
+    setup = setup or PaperSetup()
+    say = progress or (lambda msg: None)
+    say("open loop: hysteresis and residual vibration")
+    ol = run_open_loop(setup)
+    table = {}
+    for name, exp in EXPERIMENTS.items():
+        say(f"closed loop: {exp.title}")
+        table[name] = run_experiment(name, setup)
+    return ol, table
+
+
+def report(setup: PaperSetup, ol: OpenLoopResult, table: dict[str, ExperimentResult]) -> dict:
+    """All numbers as the JSON layout of ``piezoscan reproduce --json``."""
+    t1 = {}
+    for name, res in table.items():
+        paper = TABLE1_PAPER[name]
+        t1[name] = {
+            "rmrac": res.scores["rmrac"],
+            "pid": res.scores["pid"],
+            "reduction_pct": res.reduction_pct,
+            "paper": {
+                "rmrac": {"mace_um": paper["rmrac"][0], "mrce_pct": paper["rmrac"][1]},
+                "pid": {"mace_um": paper["pid"][0], "mrce_pct": paper["pid"][1]},
+                "x_fs_um": paper["x_fs_um"],
+                "reduction_pct": paper["reduction_pct"],
+            },
+        }
+    return {
+        "table1": t1,
+        "open_loop": {
+            "loop_width_pct": ol.loop_width_pct,
+            "platform_loop_width_pct": ol.platform_loop_width_pct,
+            "residual_vibration": ol.residual_vibration_um,
+            "residual_vibration_window_s": list(ol.vibration_window_s),
+        },
+        "setup": setup.describe(),
+    }
+
+
+def format_table1(rep: dict) -> str:
+    """Table I as text, ours beside the paper's."""
+    lines = [
+        "Table I: maximum absolute (MACE) and relative (MRCE) control error, ours [paper]",
+        f"{'desired displacement':<30}{'ctrl':<7}{'MACE um':>18}{'MRCE %':>18}{'x_FS um':>9}"
+        f"{'reduction %':>20}",
+    ]
+    for name, row in rep["table1"].items():
+        title = EXPERIMENTS[name].title
+        for c in ("rmrac", "pid"):
+            ours, paper = row[c], row["paper"][c]
+            red = f"{row['reduction_pct']:7.1f} [{row['paper']['reduction_pct']:5.1f}]" \
+                if c == "rmrac" else ""
+            lines.append(
+                f"{title if c == 'rmrac' else '':<30}{c.upper():<7}"
+                f"{ours['mace_um']:>8.3f} [{paper['mace_um']:6.3f}]"
+                f"{ours['mrce_pct']:>9.3f} [{paper['mrce_pct']:6.3f}]"
+                f"{ours['x_fs_um']:>9.1f}{red:>20}"
+            )
+    s = rep["setup"]
+    lines.append(
+        f"scored on the {s['scored_on']} displacement; sensor {s['sensor_noise_nm_rms']:g} nm rms, "
+        f"{s['sensor_adc_bits']}-bit ADC ({s['sensor_lsb_nm']:.2f} nm LSB), "
+        f"{s['dac_bits']}-bit DAC, fs = {s['sample_rate_hz'] / 1e3:g} kHz, ks = {s['rmrac_ks_v']} V"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,146 @@
+"""Figures of the paper's experiments. Every function takes results and returns a Figure.
+
+Micrometres, volts and milliseconds on the axes; the paper's number beside ours where it gives
+one. Nothing else in the core imports matplotlib.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .paper import TABLE1_PAPER, ExperimentResult, OpenLoopResult  # noqa: E402
+
+UM = 1e6
+COLORS = {"ref": "0.2", "rmrac": "tab:blue", "pid": "tab:red", "raw": "tab:orange",
+          "lin": "tab:green"}
+
+
+def hysteresis_loops(ol: OpenLoopResult, kv: float, x0: float = 0.0) -> plt.Figure:
+    """Figs. 2-3 and 7-8: the 10 Hz voltage and the actuator loop without and with linearisation."""
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4.2))
+    m = ol.period_mask
+    raw, lin = ol.sine_raw, ol.sine_linearized
+    a0.plot(raw.t * 1e3, raw.u, color="0.3")
+    a0.set_xlabel("time (ms)")
+    a0.set_ylabel("command voltage u (V)")
+    a0.set_title("Fig. 2: 10 Hz sinusoidal voltage")
+    for res, key, label in ((raw, "raw", "without linearisation"),
+                            (lin, "linearized", "with linearisation")):
+        x_pa = (kv * res.u_a + x0 + res.h) * UM
+        a1.plot(res.u[m], x_pa[m], color=COLORS["raw" if key == "raw" else "lin"],
+                label=f"{label}: loop width {ol.loop_width_pct[key]:.2f} % of span")
+    a1.plot(raw.u[m], kv * raw.u[m] * UM, "k:", lw=1, label="kv u (linear part)")
+    a1.set_xlabel("command voltage u (V)")
+    a1.set_ylabel("actuator displacement x_pa (um)")
+    a1.set_title("Figs. 3, 7-8: actuator hysteresis (last period)\npaper: 11.6 % loop width raw")
+    a1.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def residual_vibration(ol: OpenLoopResult) -> plt.Figure:
+    """Figs. 4-5: stage response to a square voltage, without and with the ZVD shaper."""
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4.2))
+    un, sh = ol.square_unshaped, ol.square_shaped
+    a0.plot(un.t * 1e3, un.u, color="0.3", label="command voltage (unshaped)")
+    a0.plot(sh.t * 1e3, sh.u, color=COLORS["lin"], lw=1, label="command voltage after ZVD")
+    a0.set_xlim(-1, 120)
+    a0.set_xlabel("time (ms)")
+    a0.set_ylabel("voltage before linearisation (V)")
+    a0.set_title("Fig. 4: square voltage 0-50 V, 5 Hz")
+    a0.legend(fontsize=8)
+    zoom = un.t < 0.012
+    a1.plot(un.t[zoom] * 1e3, un.x[zoom] * UM, color=COLORS["raw"],
+            label=f"unshaped: residual {ol.residual_vibration_um['unshaped_um']:.3f} um")
+    a1.plot(sh.t[zoom] * 1e3, sh.x[zoom] * UM, color=COLORS["lin"],
+            label=f"ZVD: residual {ol.residual_vibration_um['shaped_um']:.4f} um")
+    lo, hi = (v * 1e3 for v in ol.vibration_window_s)
+    a1.axvspan(lo, min(hi, 12.0), color="0.9", zorder=0, label="window of the residual")
+    a1.set_xlabel("time after the first edge (ms)")
+    a1.set_ylabel("stage displacement X (um)")
+    a1.set_title("Fig. 5: residual vibration at 1.28 kHz")
+    a1.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def experiment(res: ExperimentResult) -> plt.Figure:
+    """Figs. 14-16: desired and controlled displacement, and the errors, for RMRAC and PID."""
+    exp = res.experiment
+    has_gains = exp.name == "triangle_sine"
+    n = 3 if has_gains else 2
+    fig, axes = plt.subplots(n, 1, figsize=(10, 2.9 * n), sharex=True)
+    r, p = res.runs["rmrac"], res.runs["pid"]
+    t = r.t
+    a = axes[0]
+    a.plot(t, r.x_m * UM, color=COLORS["ref"], lw=2.2, label="desired x_m (reference model)")
+    a.plot(t, r.y * UM, color=COLORS["rmrac"], lw=0.9, label="RMRAC (measured)")
+    a.plot(t, p.y * UM, color=COLORS["pid"], lw=0.9, ls="--", label="PID (measured)")
+    a.set_ylabel("displacement (um)")
+    a.set_title(f"{exp.title}: x_FS = {exp.x_fs * UM:.1f} um")
+    a.legend(fontsize=8, loc="upper right")
+    b = axes[1]
+    paper = TABLE1_PAPER[exp.name]
+    for key, run in (("pid", p), ("rmrac", r)):
+        s = res.scores[key]
+        b.plot(t, (run.y - run.x_m) * UM, color=COLORS[key], lw=0.7,
+               label=f"{key.upper()}: MACE {s['mace_um']:.3f} um [paper {paper[key][0]:.3f}]")
+    lim = 3.0 * res.scores["pid"]["mace_um"]
+    b.set_ylim(-lim, lim)
+    _shade_excluded(b, t, res.mask)
+    b.set_ylabel("error y - x_m (um)")
+    b.legend(fontsize=8, loc="upper right")
+    if has_gains:
+        c = axes[2]
+        c.plot(t, r.phi0, color=COLORS["rmrac"], label="phi0 (RMRAC)")
+        c.axhline(1.067, color="k", ls=":", label="paper eq (44): phi0 = 1.067")
+        c.set_ylabel("gain phi0")
+        c.legend(fontsize=8, loc="lower right")
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    return fig
+
+
+def _shade_excluded(ax, t: np.ndarray, mask: np.ndarray) -> None:
+    """Grey out the samples outside the scoring window."""
+    out = ~mask
+    if not out.any():
+        return
+    edges = np.flatnonzero(np.diff(np.r_[0, out.astype(int), 0]))
+    for k, (i0, i1) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        ax.axvspan(t[i0], t[min(i1, t.shape[0] - 1)], color="0.85", zorder=0,
+                   label="not scored" if k == 0 else None)
+
+
+def table1(rep: dict) -> plt.Figure:
+    """Table I as bars: MACE of RMRAC and PID, ours beside the paper's."""
+    names = list(rep["table1"])
+    x = np.arange(len(names))
+    w = 0.2
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i, (ctrl, src) in enumerate((("rmrac", "ours"), ("rmrac", "paper"), ("pid", "ours"),
+                                     ("pid", "paper"))):
+        vals = [rep["table1"][n][ctrl]["mace_um"] if src == "ours"
+                else rep["table1"][n]["paper"][ctrl]["mace_um"] for n in names]
+        ax.bar(x + (i - 1.5) * w, vals, w, color=COLORS[ctrl], alpha=1.0 if src == "ours" else 0.4,
+               hatch=None if src == "ours" else "//", label=f"{ctrl.upper()} {src}")
+    ax.set_xticks(x, ["triangle + sine", "square", "non-periodic"])
+    ax.set_ylabel("MACE (um)")
+    ax.set_title("Table I: maximum absolute control error")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def save(fig: plt.Figure, path: str | Path) -> Path:
+    """Write a figure as PNG and close it."""
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

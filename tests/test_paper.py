@@ -1,0 +1,96 @@
+"""The paper's experiments, run through `piezoscan reproduce`, against the paper's numbers.
+
+These are the acceptance checks of issue 2: RMRAC beats PID by at least 60 % in MACE on each
+experiment, its MACE is within a factor of 2 of Table I, phi0 settles within 10 % of eq (44),
+the linearisation shrinks the 10 Hz loop from ~11 % to under 2 %, and the ZVD removes more
+than 90 % of the residual vibration.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from piezoscan import cli, paper
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    json_path = out / "numbers.json"
+    status = cli.main(["reproduce", "--out", str(out), "--json", str(json_path), "--quiet"])
+    assert status == 0
+    rep = json.loads(json_path.read_text())
+    rep["_out"] = out
+    return rep
+
+
+EXPERIMENTS = ("triangle_sine", "square", "nonperiodic")
+
+
+def test_json_has_the_documented_layout(report):
+    for name in EXPERIMENTS:
+        row = report["table1"][name]
+        for ctrl in ("rmrac", "pid"):
+            assert {"mace_um", "mrce_pct", "x_fs_um", "window_s", "final_gains"} <= set(row[ctrl])
+        assert "reduction_pct" in row
+    assert set(report["open_loop"]["loop_width_pct"]) == {"raw", "linearized"}
+    assert set(report["open_loop"]["residual_vibration"]) == {"unshaped_um", "shaped_um"}
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_rmrac_beats_pid_by_at_least_60_percent_in_mace(report, name):
+    row = report["table1"][name]
+    assert row["rmrac"]["mace_um"] <= 0.4 * row["pid"]["mace_um"]
+    assert row["reduction_pct"] >= 60.0
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_rmrac_mace_within_factor_two_of_table1(report, name):
+    ours = report["table1"][name]["rmrac"]["mace_um"]
+    published = paper.TABLE1_PAPER[name]["rmrac"][0]
+    assert published / 2.0 <= ours <= 2.0 * published
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_x_fs_and_mrce_follow_eq45(report, name):
+    row = report["table1"][name]["rmrac"]
+    assert row["x_fs_um"] == pytest.approx(paper.TABLE1_PAPER[name]["x_fs_um"])
+    assert row["mrce_pct"] == pytest.approx(100.0 * row["mace_um"] / row["x_fs_um"], rel=1e-12)
+
+
+def test_phi0_settles_within_10_percent_of_eq44_from_zero_gains(report):
+    phi0 = report["table1"]["triangle_sine"]["rmrac"]["final_gains"][0]
+    assert phi0 == pytest.approx(1.067, rel=0.10)
+
+
+def test_linearisation_shrinks_the_10hz_loop_from_11_to_under_2_percent(report):
+    widths = report["open_loop"]["loop_width_pct"]
+    assert widths["raw"] == pytest.approx(11.6, abs=0.5)  # MATH.md section 3, checked
+    assert widths["linearized"] < 2.0
+
+
+def test_zvd_cuts_the_residual_vibration_by_more_than_90_percent(report):
+    vib = report["open_loop"]["residual_vibration"]
+    assert vib["shaped_um"] < 0.1 * vib["unshaped_um"]
+
+
+def test_every_figure_is_written(report):
+    names = {p.name for p in report["_out"].glob("*.png")}
+    assert {"fig02_03_07_08_hysteresis.png", "fig04_05_residual_vibration.png",
+            "fig14_triangle_sine.png", "fig15_square.png", "fig16_nonperiodic.png",
+            "table1.png"} <= names
+
+
+def test_unshaped_residual_vibration_matches_the_analytic_step_response():
+    # Step of 50 V through the linearised actuator onto eq (41): the free vibration one damped
+    # period after the edge has amplitude K * exp(-zeta wn Td) * (step size), K = X_final.
+    import math
+
+    ol = paper.run_open_loop(paper.PaperSetup(sensor=paper.SensorParams(noise_rms=0.0)))
+    st = paper.StageParams()
+    final = 50.0 * st.dc_gain
+    z, wn, td = st.zeta, st.wn, st.damped_period
+    envelope = final / math.sqrt(1 - z * z) * math.exp(-z * wn * td)
+    assert ol.residual_vibration_um["unshaped_um"] * 1e-6 == pytest.approx(envelope, rel=0.05)
