@@ -89,8 +89,14 @@ class BoucWenParams:
 
     @property
     def h_bound(self) -> float:
-        """Bound of the hysteresis displacement, (A / (beta + gamma))^(1/n), m."""
-        return (self.A / (self.beta + self.gamma)) ** (1.0 / self.n)
+        """Bound of the rate-independent hysteresis displacement, m.
+
+        (A / (beta + gamma))^(1/n) for the printed form, ((A + |delta|) / (beta + gamma))^(1/n)
+        for the rate form. In the printed form the delta term acts over time like creep and
+        can carry h past this bound during long holds (about 2 um/s at 100 V).
+        """
+        a = self.A + (abs(self.delta) if self.delta_form == "rate" else 0.0)
+        return (a / (self.beta + self.gamma)) ** (1.0 / self.n)
 
     def scaled(self, **factors: float) -> BoucWenParams:
         """Return a copy with named parameters multiplied by factors, e.g. ``scaled(A=1.03)``.
@@ -196,7 +202,11 @@ def linearize(p_obs: np.ndarray, s_obs: np.ndarray, u: float) -> float:
 
 @njit(cache=True)
 def simulate_hysteresis(p: np.ndarray, u: np.ndarray, dt: float, h0: float) -> np.ndarray:
-    """Hysteresis h at each sample of a zero-order-held voltage record (start of each hold)."""
+    """Hysteresis h at each sample of a zero-order-held voltage record (start of each hold).
+
+    The record starts at rest at ``u[0]`` with hysteresis ``h0``: there is no jump into the
+    first sample. Prepend the previous voltage to start from another one.
+    """
     s = np.empty(2)
     s[S_H] = h0
     s[S_U] = u[0]
@@ -244,9 +254,14 @@ class Actuator:
         return actuator_displacement(self._p, float(u), h)
 
     def simulate(self, u: np.ndarray) -> np.ndarray:
-        """Actuator displacement (m) for a whole voltage record, starting from the current state."""
+        """Actuator displacement (m) for a voltage record, as :meth:`step` would give it.
+
+        Starts from the current state (h and the last voltage); does not change the state.
+        """
         u = np.ascontiguousarray(u, dtype=float)
-        h = simulate_hysteresis(self._p, u, self.sample_time, self.state[S_H])
+        h = simulate_hysteresis(
+            self._p, np.concatenate(([self.state[S_U]], u)), self.sample_time, self.state[S_H]
+        )[1:]
         return self.params.kv * u + self.params.x0 + h
 
 

@@ -268,7 +268,7 @@ class LoopResult:
         """Write every signal to CSV with a header naming signals and SI units; return the path."""
         path = Path(path)
         units = {"t": "s", "r": "V", "u": "V", "u_a": "V", "phi0": "1", "phi1": "V/m",
-                 "phi2": "V s/m", "saturated": "1"}
+                 "phi2": "V s/m", "e_hat": "P-weighted m", "saturated": "1"}
         header = [f"{n} [{units.get(n, 'm')}]" for n in SIGNALS]
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)

@@ -122,7 +122,7 @@ class PID:
     Examples
     --------
     >>> pid = PID(PIDParams(), sample_time=2e-5)
-    >>> u = pid.step(x_ref=1e-6, y=0.0)   # 1 um error -> 35 V proportional part
+    >>> u = pid.step(x_ref=1e-6, y=0.0)   # 35 V per um, plus the derivative kick of a step
     """
 
     def __init__(self, params: PIDParams | None = None, sample_time: float = 2e-5) -> None:

@@ -1,0 +1,276 @@
+"""Tests of piezoscan.hysteresis against independent results.
+
+The reference for the actuator kernel is scipy's adaptive integrator (solve_ivp, DOP853,
+rtol 1e-10, atol 1e-15) applied to the Bouc-Wen ODE written out here from MATH.md section 3::
+
+    h' = (A - beta sgn(u') |h|^(n-1) h - gamma |h|^n) u' + delta u sgn(h)     (printed form)
+    h' = (A - beta sgn(u') |h|^(n-1) h - gamma |h|^n + delta sgn(h)) u'       ("rate" form)
+
+for the smooth input u = 50 + 50 sin(2 pi 10 t - pi/2) V (0 -> 100 V -> 0, two periods),
+sampled at 50 kHz. The other checks are MATH.md's checked numbers and closed forms.
+"""
+
+import math
+import re
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from piezoscan.hysteresis import Actuator, BoucWenParams, Linearizer
+from piezoscan.metrics import loop_width
+
+# Paper eq (9), written out independently of the module's defaults.
+KV, A, BETA, GAMMA, N_EXP, DELTA = 1.2e-7, 4.5e-8, 0.059, -0.023, 1.055, 2.1e-8
+FS = 50e3
+DT = 1.0 / FS
+DURATION = 0.2  # two periods of the 10 Hz input
+F_IN = 10.0
+
+
+def _u(t):
+    return 50.0 + 50.0 * np.sin(2.0 * np.pi * F_IN * t - np.pi / 2.0)
+
+
+def _du(t):
+    return 50.0 * 2.0 * np.pi * F_IN * np.cos(2.0 * np.pi * F_IN * t - np.pi / 2.0)
+
+
+def _sgn(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def _bouc_wen_rhs(form: str):
+    """Right-hand side of the ODE for the smooth input, written from MATH.md section 3."""
+
+    def rhs(t, y):
+        h = float(y[0])
+        ud = float(_du(t))
+        ah = abs(h)
+        ahn1 = ah ** (N_EXP - 1.0) if ah > 0.0 else 0.0
+        shape = A - BETA * _sgn(ud) * ahn1 * h - GAMMA * ah * ahn1
+        if form == "rate":
+            return [(shape + DELTA * _sgn(h)) * ud]
+        return [shape * ud + DELTA * _u(t) * _sgn(h)]
+
+    return rhs
+
+
+def _sample_times() -> np.ndarray:
+    return np.arange(int(round(DURATION * FS))) * DT
+
+
+def _kernel_run(params: BoucWenParams, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Step an Actuator through ``u``; return (x_pa, state h after each hold)."""
+    act = Actuator(params, sample_time=DT)
+    act.reset(0.0, u[0])
+    x = np.empty(u.shape[0])
+    h = np.empty(u.shape[0])
+    for k in range(u.shape[0]):
+        x[k] = act.step(u[k])
+        h[k] = act.state[0]
+    return x, h
+
+
+def _ode_run(form: str, t: np.ndarray) -> np.ndarray:
+    sol = solve_ivp(
+        _bouc_wen_rhs(form),
+        (t[0], t[-1]),
+        [0.0],
+        t_eval=t,
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-15,
+    )
+    assert sol.status == 0
+    return sol.y[0]
+
+
+# --------------------------------------------------------------------------------------------
+# kernel against solve_ivp
+# --------------------------------------------------------------------------------------------
+
+
+# Achieved (measured) max |h_kernel - h_ode| over the run, vs the 2.54 um bound of h:
+#   printed form, 4 substeps: 4.1e-11 m. It does not change with substeps: it is the hold's
+#     rectangle rule, delta * u_k * dt = 2.1e-11 m at 100 V (the kernel's state after sample k
+#     already holds the creep of [t_k, t_k+1]), doubled where h crosses zero.
+#   rate form, 4 substeps: 1.8e-10 m (RK4 stepping over the sgn(h) jump of the slope where h
+#     crosses zero); 16 substeps: 1.0e-11 m.
+@pytest.mark.parametrize(
+    ("form", "substeps", "tol"),
+    [("voltage", 4, 1e-10), ("rate", 4, 5e-10), ("rate", 16, 3e-11)],
+)
+def test_bouc_wen_kernel_matches_solve_ivp_for_smooth_input(form, substeps, tol):
+    t = _sample_times()
+    u = _u(t)
+    _, h_kernel = _kernel_run(BoucWenParams(delta_form=form, substeps=substeps), u)
+    h_ode = _ode_run(form, t)
+    err = np.max(np.abs(h_kernel - h_ode))
+    assert err < tol
+    # The comparison is meaningful: h spans a good part of its bound.
+    assert np.max(np.abs(h_ode)) > 1e-6
+
+
+def test_paper_input_gives_checked_stroke_and_loop_width():
+    """MATH.md section 3: stroke 15.8 um, loop width 11.6 % of the span (last full period)."""
+    t = _sample_times()
+    u = _u(t)
+    x, _ = _kernel_run(BoucWenParams(), u)
+    period = int(round(FS / F_IN))
+    last = slice(u.shape[0] - period, u.shape[0])
+    stroke = x[last].max() - x[last].min()
+    assert abs(stroke * 1e6 - 15.8) < 0.05  # measured 15.83 um
+    width = loop_width(u[last], x[last])
+    assert abs(width - 0.116) < 0.002  # measured 0.1160
+
+
+def test_h_bound_is_closed_form_and_h_stays_inside():
+    p = BoucWenParams()
+    bound = (A / (BETA + GAMMA)) ** (1.0 / N_EXP)
+    assert p.h_bound == pytest.approx(bound, rel=1e-14)
+    assert abs(p.h_bound * 1e6 - 2.54) < 0.005
+    _, h = _kernel_run(p, _u(_sample_times()))
+    assert np.max(np.abs(h)) < bound  # measured 2.17 um
+
+
+def test_rate_form_h_stays_inside_its_own_bound():
+    """In the rate form delta adds to A: |h| <= ((A + delta) / (beta + gamma))^(1/n) = 3.64 um."""
+    _, h = _kernel_run(BoucWenParams(delta_form="rate"), _u(_sample_times()))
+    bound = ((A + DELTA) / (BETA + GAMMA)) ** (1.0 / N_EXP)
+    assert np.max(np.abs(h)) < bound  # measured 3.09 um
+
+
+def test_h_bound_property_bounds_h_in_rate_form():
+    p = BoucWenParams(delta_form="rate")
+    _, h = _kernel_run(p, _u(_sample_times()))
+    assert np.max(np.abs(h)) <= p.h_bound
+
+
+def test_printed_delta_term_creeps_at_delta_u_per_second():
+    """At constant 100 V the printed form drifts h by delta * 100 = 2.1 um/s, away from 0."""
+    n = 5000
+    for h0 in (1e-6, -1e-6):
+        act = Actuator(BoucWenParams(), sample_time=DT)
+        act.reset(h=h0, u=100.0)
+        x = np.array([act.step(100.0) for _ in range(n)])
+        rate = (act.h - h0) / (n * DT)
+        assert rate == pytest.approx(math.copysign(DELTA * 100.0, h0), rel=1e-9)
+        assert abs(rate * 1e6) == pytest.approx(2.1, rel=1e-9)
+        # The displacement creeps with it (x_pa = kv u + h, u constant).
+        assert x[-1] - x[0] == pytest.approx(
+            math.copysign(DELTA * 100.0 * (n - 1) * DT, h0), rel=1e-6
+        )
+
+
+def test_rate_delta_form_does_not_creep_at_constant_voltage():
+    act = Actuator(BoucWenParams(delta_form="rate"), sample_time=DT)
+    act.reset(h=1e-6, u=100.0)
+    for _ in range(1000):
+        act.step(100.0)
+    assert act.h == 1e-6
+
+
+def test_actuator_displacement_is_kv_u_plus_x0_plus_h():
+    p = BoucWenParams(x0=3e-7)
+    act = Actuator(p, sample_time=DT)
+    act.reset(h=0.0, u=0.0)
+    x = act.step(20.0)
+    h_jump = act.h - DELTA * 20.0 * DT  # undo the hold's creep (h > 0)
+    assert x == pytest.approx(KV * 20.0 + 3e-7 + h_jump, rel=1e-12)
+    # Batch simulate agrees with the step-by-step object.
+    u = _u(_sample_times())[:2000]
+    act1 = Actuator(p, sample_time=DT)
+    act2 = Actuator(p, sample_time=DT)
+    steps = np.array([act1.step(v) for v in u])
+    np.testing.assert_allclose(act2.simulate(u), steps, rtol=1e-13, atol=1e-20)
+
+
+def test_actuator_simulate_starts_from_current_voltage():
+    u = np.array([50.0, 60.0, 70.0])
+    act1 = Actuator(BoucWenParams(), sample_time=DT)
+    act2 = Actuator(BoucWenParams(), sample_time=DT)
+    steps = np.array([act1.step(v) for v in u])
+    np.testing.assert_allclose(act2.simulate(u), steps, rtol=1e-12)
+
+
+# --------------------------------------------------------------------------------------------
+# observer / linearizer
+# --------------------------------------------------------------------------------------------
+
+
+def _linearised_run(observer: BoucWenParams) -> tuple[np.ndarray, np.ndarray]:
+    t = _sample_times()
+    u = _u(t)
+    act = Actuator(BoucWenParams(), sample_time=DT)
+    lin = Linearizer(observer, sample_time=DT)
+    x = np.empty(u.shape[0])
+    for k in range(u.shape[0]):
+        u_a = lin.step(u[k])  # u - h_hat / kv
+        lin.observe(u_a)  # the observer is driven by the applied voltage
+        x[k] = act.step(u_a)
+    period = int(round(FS / F_IN))
+    last = slice(u.shape[0] - period, u.shape[0])
+    return u[last], x[last]
+
+
+def test_perfect_observer_makes_actuator_linear():
+    u, x = _linearised_run(BoucWenParams())
+    assert loop_width(u, x) < 0.02  # measured 0.03 %
+    assert loop_width(u, x) < 1e-3
+    # x_pa = kv u up to the one-sample lag of the observer (measured 2.5 nm of 12 um).
+    assert np.max(np.abs(x - KV * u)) < 5e-9
+
+
+@pytest.mark.parametrize("factor", [1.03, 0.97])
+def test_observer_with_3_percent_A_mismatch_still_nearly_linear(factor):
+    u, x = _linearised_run(BoucWenParams().scaled(A=factor))
+    width = loop_width(u, x)
+    assert width < 0.02  # measured 0.22 % (1.03) and 0.28 % (0.97), vs 11.6 % without
+    assert width > 1e-3  # the mismatch does leave a visible loop
+
+
+def test_linearizer_subtracts_observed_hysteresis():
+    lin = Linearizer(BoucWenParams(), sample_time=DT)
+    lin.reset(h_hat=6e-7, u=10.0)
+    assert lin.step(30.0) == pytest.approx(30.0 - 6e-7 / KV, rel=1e-14)
+
+
+# --------------------------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"kv": -1.2e-7}, "kv"),
+        ({"kv": 0.0}, "kv"),
+        ({"A": float("nan")}, "A"),
+        ({"beta": float("nan")}, "beta"),
+        ({"gamma": float("inf")}, "gamma"),
+        ({"n": 0.0}, "n"),
+        ({"delta": float("nan")}, "delta"),
+        ({"x0": float("inf")}, "x0"),
+        ({"beta": 0.02, "gamma": -0.02}, "beta + gamma"),
+        ({"beta": 0.01, "gamma": -0.05}, "beta + gamma"),
+        ({"delta_form": "dot"}, "delta_form"),
+        ({"substeps": 0}, "substeps"),
+        ({"substeps": 2.5}, "substeps"),
+        ({"substeps": 65}, "substeps"),
+    ],
+)
+def test_bad_bouc_wen_parameters_raise_naming_the_parameter(kwargs, name):
+    with pytest.raises(ValueError, match=re.escape(name)):
+        BoucWenParams(**kwargs)
+
+
+def test_bad_sample_time_and_scale_factor_raise():
+    with pytest.raises(ValueError, match="sample_time"):
+        Actuator(BoucWenParams(), sample_time=0.0)
+    with pytest.raises(ValueError, match="sample_time"):
+        Linearizer(BoucWenParams(), sample_time=-1.0)
+    with pytest.raises(ValueError, match="substeps"):
+        BoucWenParams().scaled(substeps=2.0)
+    with pytest.raises(ValueError, match="A"):
+        BoucWenParams().scaled(A=float("nan"))

@@ -1,0 +1,239 @@
+"""Tests of piezoscan.loop: the compiled loop equals the block objects stepped in Python.
+
+The reference is the signal path of MATH.md / DESIGN.md written out here with the public block
+objects (InputShaper, RMRAC / PID, Linearizer, Amplifier, Actuator, StageAxis, Sensor), one
+sample at a time, in the order of loop.run_kernel: y is measured from the stage state at the
+start of the sample; the stage is driven by v = x_pa / kv with x_pa = kv u_a + x0 + h, h the
+hysteresis after the voltage jump.
+"""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from piezoscan.control import PAPER_GAINS, PID, RMRAC, FeedforwardParams, RMRACParams
+from piezoscan.control.rmrac import S_EHAT
+from piezoscan.hysteresis import Actuator, BoucWenParams, Linearizer
+from piezoscan.loop import (
+    SIGNALS,
+    ControllerChain,
+    LoopConfig,
+    open_loop_gain,
+    shaper_for,
+    simulate,
+)
+from piezoscan.references import sine, square, time_vector
+from piezoscan.shaping import InputShaper
+from piezoscan.stage import Amplifier, AmplifierParams, Sensor, SensorParams, StageAxis
+
+FS = 50e3
+N = 1500  # 30 ms
+
+
+def _x_d(kind: str = "sine") -> np.ndarray:
+    t = time_vector(N / FS, FS)
+    if kind == "square":
+        return square(t, 50.0, 1e-6, 9e-6)
+    return sine(t, 60.0, 0.5e-6, 10e-6)
+
+
+def _object_loop(cfg: LoopConfig, x_d: np.ndarray) -> dict[str, np.ndarray]:
+    """The loop of one axis from the block objects, one sample at a time."""
+    dt = cfg.sample_time
+    shaper = InputShaper(cfg.shaper_taps())
+    rmrac = RMRAC(cfg.rmrac, sample_time=dt)
+    pid = PID(cfg.pid, sample_time=dt)
+    reference = StageAxis(cfg.rmrac.reference, sample_time=dt)  # for pid / open loop
+    lin = Linearizer(cfg.observer_params, sample_time=dt)
+    amp = Amplifier(cfg.amplifier)
+    act = Actuator(cfg.actuator, sample_time=dt)
+    stage = StageAxis(cfg.stage, sample_time=dt)
+    sensor = Sensor(cfg.sensor, sample_time=dt)
+    kv, x0 = cfg.actuator.kv, cfg.actuator.x0
+    out = {name: np.zeros(x_d.shape[0]) for name in SIGNALS if name not in ("t", "x_d")}
+    saturated = False
+    for k in range(x_d.shape[0]):
+        x = stage.x
+        y = sensor.step(x)
+        r = shaper.step(x_d[k]) / cfg.rmrac.r_scale
+        if cfg.controller == "rmrac":
+            x_m = rmrac.xm
+            u = rmrac.step(r, y, saturated)
+            out["phi0"][k], out["phi1"][k], out["phi2"][k] = rmrac.gains
+            out["e_hat"][k] = rmrac.state[S_EHAT]
+        else:
+            x_m = reference.x
+            reference.step(r)
+            u = pid.step(x_m, y) if cfg.controller == "pid" else cfg.feedforward.gain * r
+        u_ff = lin.step(u) if cfg.linearize else u
+        u_a = amp.step(u_ff)
+        saturated = amp.saturated
+        if cfg.linearize:
+            lin.observe(u_a)
+        x_pa = act.step(u_a)
+        stage.step(x_pa / kv)
+        for name, val in (
+            ("r", r),
+            ("x_m", x_m),
+            ("x", x),
+            ("y", y),
+            ("u", u),
+            ("u_a", u_a),
+            ("h", x_pa - kv * u_a - x0),
+            ("h_hat", lin.h_hat),
+            ("saturated", float(saturated)),
+        ):
+            out[name][k] = val
+    return out
+
+
+CASES = {
+    "rmrac": LoopConfig(sensor=SensorParams(noise_rms=5e-9, seed=3)),
+    "rmrac_saturating_mismatched": LoopConfig(
+        sensor=SensorParams(noise_rms=5e-9, bandwidth_hz=20e3, delay_samples=1, seed=4),
+        amplifier=AmplifierParams(u_max=25.0),
+        observer=BoucWenParams().scaled(A=1.05, kv=0.98),
+        actuator=BoucWenParams(x0=1e-7),
+        rmrac=RMRACParams(initial_gains=PAPER_GAINS, boundary_layer=2e-6),
+    ),
+    "pid": LoopConfig(controller="pid", sensor=SensorParams(noise_rms=5e-9, seed=5)),
+    "pid_square_rate_form": LoopConfig(
+        controller="pid",
+        sensor=SensorParams(noise_rms=2e-9, seed=6),
+        shaper="none",
+        actuator=BoucWenParams(delta_form="rate"),
+        shaper_method="round",
+    ),
+    "open": LoopConfig(
+        controller="open",
+        sensor=SensorParams(noise_rms=5e-9, seed=7),
+        feedforward=FeedforwardParams(gain=open_loop_gain(LoopConfig())),
+    ),
+    "open_no_linearizer": LoopConfig(
+        controller="open",
+        sensor=SensorParams(noise_rms=5e-9, seed=8),
+        linearize=False,
+        shaper="zv",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_simulate_equals_block_objects_stepped_in_python(case):
+    cfg = CASES[case]
+    x_d = _x_d("square" if "square" in case else "sine")
+    res = simulate(cfg, x_d)
+    ref = _object_loop(cfg, x_d)
+    for name, expected in ref.items():
+        got = getattr(res, name)
+        scale = max(float(np.max(np.abs(expected))), 1e-300)
+        np.testing.assert_allclose(
+            got, expected, rtol=1e-12, atol=1e-12 * scale, err_msg=f"signal {name} ({case})"
+        )
+    # The states that are copied, not recomputed, are bit-identical.
+    for name in ("r", "x_m", "x", "y", "u", "u_a", "h_hat", "saturated"):
+        assert np.array_equal(getattr(res, name), ref[name]), name
+    np.testing.assert_array_equal(res.x_d, x_d)
+    np.testing.assert_allclose(res.t, np.arange(N) / FS, rtol=1e-15)
+    if case == "rmrac_saturating_mismatched":
+        assert res.saturated.any() and not res.saturated.all()
+    if case.startswith("rmrac"):
+        assert np.ptp(res.phi0) > 0.0
+    else:
+        assert not res.phi0.any() and not res.e_hat.any()
+
+
+def test_controller_chain_equals_controller_side_of_simulate():
+    for case in ("rmrac_saturating_mismatched", "pid"):
+        cfg = CASES[case]
+        x_d = _x_d()
+        res = simulate(cfg, x_d)
+        chain = ControllerChain(cfg)
+        for k in range(N):
+            u_a = chain.step(x_d[k], res.y[k])
+            r, xm, u, u_a2, sat = chain.last
+            assert u_a == u_a2 == res.u_a[k]
+            assert (r, xm, u, float(sat)) == (res.r[k], res.x_m[k], res.u[k], res.saturated[k])
+        chain.reset()
+        assert chain.step(x_d[0], res.y[0]) == res.u_a[0]
+
+
+def test_shaper_for_is_the_config_shaper():
+    cfg = LoopConfig()
+    np.testing.assert_array_equal(shaper_for(cfg).taps, cfg.shaper_taps())
+    assert math.isclose(float(np.sum(cfg.shaper_taps())), 1.0, rel_tol=1e-12)
+    np.testing.assert_array_equal(LoopConfig(shaper="none").shaper_taps(), [1.0])
+
+
+def test_open_loop_gain_is_reference_over_stage_dc_gain():
+    cfg = LoopConfig()
+    assert open_loop_gain(cfg) == pytest.approx((15.0 / 6e7) / (15.234 / 6.423e7), rel=1e-12)
+
+
+def test_same_seed_is_bit_identical_and_other_seed_differs():
+    x_d = _x_d()
+    a = simulate(LoopConfig(sensor=SensorParams(noise_rms=5e-9, seed=1)), x_d)
+    b = simulate(LoopConfig(sensor=SensorParams(noise_rms=5e-9, seed=1)), x_d)
+    c = simulate(LoopConfig(sensor=SensorParams(noise_rms=5e-9, seed=2)), x_d)
+    assert np.array_equal(a.as_array(), b.as_array())
+    assert not np.array_equal(a.y, c.y)
+    assert not np.array_equal(a.x, c.x)
+
+
+def test_disturbance_enters_through_b1():
+    cfg = LoopConfig(controller="open", sensor=SensorParams(noise_rms=0.0), shaper="none")
+    x_d = np.zeros(400)
+    f = np.ones(400)
+    res = simulate(cfg, x_d, disturbance=f)
+    stage = StageAxis(cfg.stage, sample_time=cfg.sample_time)
+    x = np.array([stage.step(0.0, 1.0) for _ in range(400)])
+    np.testing.assert_allclose(res.x[1:], x[:-1], rtol=1e-12, atol=1e-20)
+    with pytest.raises(ValueError, match="disturbance"):
+        simulate(cfg, x_d, disturbance=np.ones(10))
+
+
+@pytest.mark.parametrize(
+    "x_d",
+    [np.array([0.0, np.nan, 1e-6]), np.zeros((10, 2)), np.zeros(1), np.array([0.0, np.inf])],
+)
+def test_bad_desired_displacement_raises(x_d):
+    with pytest.raises(ValueError, match="x_d"):
+        simulate(LoopConfig(), x_d)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"sample_rate_hz": 2000.0}, "sample_rate_hz"),
+        ({"controller": "lqr"}, "controller"),
+        ({"shaper": "zvds"}, "shaper"),
+        ({"shaper_method": "nearest"}, "shaper_method"),
+    ],
+)
+def test_bad_loop_config_raises(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        LoopConfig(**kwargs)
+
+
+def test_loop_result_csv_and_npz_round_trip(tmp_path):
+    res = simulate(CASES["rmrac_saturating_mismatched"], _x_d()[:300])
+    npz = res.to_npz(tmp_path / "run.npz")
+    with np.load(npz) as data:
+        assert sorted(data.files) == sorted(SIGNALS)
+        for name in SIGNALS:
+            assert np.array_equal(data[name], getattr(res, name)), name
+    path = res.to_csv(tmp_path / "run.csv")
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    header = rows[0]
+    assert [h.split(" ")[0] for h in header] == list(SIGNALS)
+    assert header[SIGNALS.index("t")] == "t [s]"
+    assert header[SIGNALS.index("u_a")] == "u_a [V]"
+    assert header[SIGNALS.index("x")] == "x [m]"
+    values = np.array([[float(v) for v in row] for row in rows[1:]])
+    assert values.shape == (300, len(SIGNALS))
+    for i, name in enumerate(SIGNALS):
+        assert np.array_equal(values[:, i], getattr(res, name)), name
+    assert res.final_gains() == (res.phi0[-1], res.phi1[-1], res.phi2[-1])
