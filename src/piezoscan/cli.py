@@ -14,11 +14,12 @@ from . import __version__
 
 COMMANDS = {
     "reproduce": ("piezoscan.cli_reproduce", "run the paper's experiments and print Table I"),
+    "simulate": ("piezoscan.cli_simulate", "run a scenario file (TOML) and write results"),
 }
 """Command name -> (module, one-line help)."""
 
 
-class UsageError(Exception):
+class UsageError(ValueError):
     """Bad input from the user: printed as one line, exit status 2."""
 
 
@@ -47,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     module = importlib.import_module(args._module)
     try:
         return int(module.run(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+    except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
         print(f"piezoscan {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

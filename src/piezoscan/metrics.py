@@ -48,8 +48,9 @@ def exclude_after(t: np.ndarray, events: np.ndarray, duration: float) -> np.ndar
     """Mask that drops ``duration`` seconds after each event time (e.g. square-wave edges)."""
     t = np.asarray(t, dtype=float)
     keep = np.ones(t.shape[0], dtype=bool)
+    tol = 1e-9  # s: an event computed as k * period may land a rounding error past its sample
     for te in np.asarray(events, dtype=float):
-        keep &= ~((t >= te) & (t < te + duration))
+        keep &= ~((t >= te - tol) & (t < te + duration - tol))
     return keep
 
 

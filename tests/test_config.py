@@ -1,0 +1,344 @@
+"""Scenario files: what a TOML scenario turns into, and how bad ones are refused.
+
+The expected configurations are built by hand with the library's own constructors (the
+"same Python construction" a user would write), never by the scenario reader.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import tomllib
+import types
+
+import numpy as np
+import pytest
+
+from piezoscan import references as ref
+from piezoscan.config import (
+    ScenarioError,
+    example_path,
+    example_text,
+    load_scenario,
+    loads_scenario,
+)
+from piezoscan.control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
+from piezoscan.hysteresis import BoucWenParams
+from piezoscan.loop import LoopConfig
+from piezoscan.stage import AmplifierParams, SensorParams, StageParams
+
+MINIMAL = """
+[run]
+duration_s = 0.01
+[reference]
+kind = "sine"
+frequency_hz = 50.0
+low_um = 1.0
+high_um = 5.0
+"""
+
+
+def test_example_scenario_loads_and_its_desired_path_is_the_documented_triangle():
+    sc = load_scenario(example_path()).with_duration(0.05)
+    assert sc.n_samples == 2500
+    t = np.arange(2500) / 50e3
+    np.testing.assert_array_equal(sc.desired(), ref.triangle(t, 5.0, 0.5e-6, 12.5e-6))
+    assert example_text() == example_path().read_text(encoding="utf-8")
+    # Every key the example shows is real: the file is its own documentation.
+    data = tomllib.loads(example_text())
+    assert {"run", "stage", "actuator", "observer", "amplifier", "sensor", "shaper",
+            "controller", "reference", "metrics", "output"} <= set(data)
+
+
+def test_example_scenario_runs_and_tracks_within_a_tenth_of_a_micrometre():
+    sc = load_scenario(example_path()).with_duration(0.05)
+    res = sc.run()
+    scored = res.t >= 0.01
+    assert np.max(np.abs(res.x_m[scored] - res.x[scored])) < 0.1e-6
+    assert res.config == sc.config
+
+
+def test_scenario_round_trips_into_the_loop_config_built_in_python():
+    text = """
+    [run]
+    sample_rate_hz = 40000.0
+    duration_s = 0.01
+    seed = 7
+    [stage]
+    natural_frequency_hz = 1500.0
+    damping_ratio = 0.05
+    dc_gain_um_per_v = 0.25
+    [actuator]
+    kv = 1.1e-7
+    A = 4.0e-8
+    beta = 0.05
+    gamma = -0.02
+    n = 1.1
+    delta = 1.0e-8
+    x0_um = 0.5
+    delta_form = "rate"
+    substeps = 8
+    [observer]
+    linearize = false
+    [observer.mismatch]
+    A = 1.25
+    [observer.values]
+    delta = 2.0e-8
+    substeps = 2
+    [amplifier]
+    u_min = -10.0
+    u_max = 120.0
+    dac_bits = 12
+    [sensor]
+    noise_rms_nm = 2.0
+    bandwidth_hz = 8000.0
+    adc_bits = 18
+    range_um = [-20.0, 40.0]
+    delay_samples = 1
+    [shaper]
+    type = "ei"
+    method = "round"
+    design_frequency_hz = 1400.0
+    design_damping_ratio = 0.025
+    [controller]
+    type = "pid"
+    [controller.rmrac]
+    q = [1.0e9, 8.0]
+    adaptation_rates = [1000.0, 2000.0, 3000.0]
+    ks = 0.5
+    boundary_layer = 1.0e-7
+    initial_gains = [1.0, 2.0e-7, 8.0e-5]
+    velocity_cutoff_hz = 4000.0
+    freeze_on_saturation = false
+    [controller.pid]
+    kp = 20.0
+    ki = 1000.0
+    kd = 0.0005
+    error_scale = 1e9
+    limits = [-5.0, 100.0]
+    tracking_time_s = 0.002
+    derivative_cutoff_hz = 3000.0
+    derivative_on_measurement = true
+    [controller.open]
+    gain = 1.5
+    [reference]
+    kind = "square"
+    frequency_hz = 20.0
+    low_um = 0.5
+    high_um = 12.5
+    """
+    stage = StageParams.from_modal(1500.0, 0.05, 0.25e-6)
+    actuator = BoucWenParams(kv=1.1e-7, A=4.0e-8, beta=0.05, gamma=-0.02, n=1.1, delta=1.0e-8,
+                             x0=0.5e-6, delta_form="rate", substeps=8)
+    expected = LoopConfig(
+        sample_rate_hz=40000.0,
+        stage=stage,
+        actuator=actuator,
+        observer=BoucWenParams(kv=1.1e-7, A=4.0e-8, beta=0.05, gamma=-0.02, n=1.1,
+                               delta=2.0e-8, x0=0.5e-6, delta_form="rate",
+                               substeps=2).scaled(A=1.25),
+        amplifier=AmplifierParams(u_min=-10.0, u_max=120.0, dac_bits=12),
+        sensor=SensorParams(noise_rms=2e-9, bandwidth_hz=8000.0, adc_bits=18, range_min=-20e-6,
+                            range_max=40e-6, delay_samples=1, seed=7),
+        controller="pid",
+        rmrac=RMRACParams(q=(1.0e9, 8.0), adaptation_rates=(1000.0, 2000.0, 3000.0), ks=0.5,
+                          boundary_layer=1.0e-7, initial_gains=(1.0, 2.0e-7, 8.0e-5),
+                          velocity_cutoff_hz=4000.0, freeze_on_saturation=False),
+        pid=PIDParams(kp=20.0, ki=1000.0, kd=0.0005, error_scale=1e9, u_min=-5.0, u_max=100.0,
+                      tracking_time=0.002, derivative_cutoff_hz=3000.0,
+                      derivative_on_measurement=True),
+        feedforward=FeedforwardParams(gain=1.5),
+        shaper="ei",
+        shaper_model=StageParams.from_modal(1400.0, 0.025, stage.dc_gain),
+        shaper_method="round",
+        linearize=False,
+    )
+    sc = loads_scenario(text)
+    assert sc.config == expected
+    assert sc.reference.low == 0.5e-6 and sc.reference.high == 12.5e-6
+
+
+def test_minimal_scenario_is_the_default_loop_with_the_static_open_loop_gain():
+    sc = loads_scenario(MINIMAL)
+    # The reference model's DC gain over the stage's, both from the paper's coefficients.
+    k_auto = (15.0 / 6e7) / (15.234 / 6.423e7)
+    assert sc.config.feedforward.gain == pytest.approx(k_auto, rel=1e-14)
+    assert sc.config == LoopConfig(feedforward=FeedforwardParams(gain=sc.config.feedforward.gain))
+    assert sc.duration_s == 0.01 and sc.window_s == (0.0, math.inf)
+
+
+def test_paper_initial_gains_and_physical_stage_form():
+    sc = loads_scenario(MINIMAL + """
+    [controller.rmrac]
+    initial_gains = "paper"
+    [stage]
+    mass_kg = 0.05
+    damping_n_s_per_m = 36.0
+    stiffness_n_per_m = 3.2e6
+    magnification = 2.0
+    force_per_volt_n_per_v = 1.5
+    """)
+    assert sc.config.rmrac.initial_gains == PAPER_GAINS == (1.067, 2.208e-7, 8.909e-5)
+    assert sc.config.stage == StageParams.from_physical(0.05, 36.0, 3.2e6, 2.0, 1.5)
+
+
+def test_triangle_sine_switches_after_the_last_whole_triangle_period_before_half_the_run():
+    sc = loads_scenario("""
+    [run]
+    sample_rate_hz = 10000.0
+    duration_s = 1.3
+    [reference]
+    kind = "triangle_sine"
+    frequency_hz = 5.0
+    low_um = 0.0
+    high_um = 12.0
+    """)
+    t = np.arange(13000) / 1e4
+    ts = 0.6  # floor(0.65 s * 5 Hz) = 3 periods
+    expected = np.where(t < ts, ref.triangle(t, 5.0, 0.0, 12e-6),
+                        ref.sine(t - ts, 5.0, 0.0, 12e-6))
+    np.testing.assert_array_equal(sc.desired(), expected)
+
+
+def test_reference_csv_with_times_is_read_relative_to_the_scenario_and_interpolated(
+    tmp_path, monkeypatch
+):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "path.csv").write_text("t_s,x_um\n0.0,1.0\n0.004,3.0\n0.01,2.0\n")
+    (tmp_path / "s.toml").write_text("""
+    [run]
+    sample_rate_hz = 5000.0
+    duration_s = 0.012
+    [reference]
+    kind = "file"
+    file = "data/path.csv"
+    """)
+    monkeypatch.chdir(tmp_path.parent)  # relative to the scenario, not to the cwd
+    sc = load_scenario(tmp_path / "s.toml")
+    t = np.arange(60) / 5000.0
+    expected = np.interp(t, [0.0, 0.004, 0.01], [1e-6, 3e-6, 2e-6])
+    np.testing.assert_allclose(sc.desired(), expected, rtol=1e-15, atol=0)
+
+
+def test_reference_npy_one_sample_per_period_sets_the_duration_and_holds_its_end(tmp_path):
+    np.save(tmp_path / "x.npy", np.array([0.0, 100.0, 200.0, 300.0]))
+    (tmp_path / "s.toml").write_text("""
+    [run]
+    sample_rate_hz = 4000.0
+    [reference]
+    kind = "file"
+    file = "x.npy"
+    file_unit = "nm"
+    """)
+    sc = load_scenario(tmp_path / "s.toml")
+    assert sc.duration_s == pytest.approx(1e-3) and sc.n_samples == 4
+    np.testing.assert_allclose(sc.desired(), [0.0, 1e-7, 2e-7, 3e-7], rtol=1e-15)
+    longer = sc.with_duration(1.5e-3)
+    np.testing.assert_allclose(longer.desired(), [0.0, 1e-7, 2e-7, 3e-7, 3e-7, 3e-7])
+
+
+def test_model_file_supplies_actuator_and_stage(tmp_path, monkeypatch):
+    actuator = BoucWenParams(kv=1.3e-7, A=4.2e-8)
+    stage = StageParams(a0=5e7, a1=600.0, b0=12.0, b1=1.0)
+    seen = []
+
+    def load_model(path):
+        seen.append(path)
+        return actuator, stage, {"description": "fake"}
+
+    fake = types.ModuleType("piezoscan.identify.model_file")
+    fake.load_model = load_model
+    monkeypatch.setitem(sys.modules, "piezoscan.identify.model_file", fake)
+    (tmp_path / "m.toml").write_text("")
+    (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n'
+                                     "[actuator]\nsubsteps = 16\n")
+    sc = load_scenario(tmp_path / "s.toml")
+    assert seen == [tmp_path / "m.toml"]
+    assert sc.config.stage == stage
+    assert sc.config.actuator == BoucWenParams(kv=1.3e-7, A=4.2e-8, substeps=16)
+    assert sc.model_metadata == {"description": "fake"}
+
+    (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n[stage]\na0 = 1e7\n')
+    with pytest.raises(ScenarioError, match=r"stage\.a0 conflicts with model\.file") as err:
+        load_scenario(tmp_path / "s.toml")
+    assert err.value.key == "stage.a0"
+
+
+def test_model_file_without_the_identify_module_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "piezoscan.identify.model_file", None)  # import fails
+    (tmp_path / "m.toml").write_text("")
+    (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n')
+    with pytest.raises(ScenarioError, match=r"model\.file: .*piezoscan\.identify\.model_file"):
+        load_scenario(tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize(
+    ("extra", "key", "words"),
+    [
+        ("[sensor]\nnoise_rms = 2.0\n", "sensor.noise_rms", "did you mean sensor.noise_rms_nm?"),
+        ("[sensr]\nnoise_rms_nm = 2.0\n", "sensr", "did you mean [sensor]?"),
+        ("[sensor]\nseed = 3\n", "sensor.seed", "did you mean run.seed?"),
+        ("[observer]\nenabled = true\n", "observer.enabled", "did you mean observer.linearize?"),
+        ("[controller.rmarc]\nks = 0.1\n", "controller.rmarc", "did you mean [controller.rmrac]"),
+        ("[sensor]\nnoise_rms_nm = -1.0\n", "sensor.noise_rms_nm", "a number >= 0"),
+        ("[sensor]\nadc_bits = 12.5\n", "sensor.adc_bits", "an integer in [0, 32]"),
+        ("[sensor]\nrange_um = [5.0, -5.0]\n", "sensor.range_um", "increasing"),
+        ("[shaper]\ntype = \"zvds\"\n", "shaper.type", '"zvd"'),
+        ("[controller.rmrac]\nq = [1.0]\n", "controller.rmrac.q", "an array of 2 numbers > 0"),
+        ("[stage]\nnatural_frequency_hz = 900.0\n", "stage.damping_ratio", "modal form needs"),
+        ("[stage]\na0 = 1e7\ndamping_ratio = 0.1\n", "stage", "mix two ways"),
+        ("[actuator]\nbeta = 0.01\ngamma = -0.02\n", "actuator", "beta + gamma"),
+        ("[observer.mismatch]\nA = 1.1\n[observer.values]\nA = 5e-8\n",
+         "observer.mismatch.A", "not both"),
+        ("[metrics]\nstart_s = 0.5\n", "metrics.start_s", "before run.duration_s"),
+        ("[metrics]\nexclude_after_edges_s = 0.001\n", "metrics.exclude_after_edges_s",
+         '"square" only'),
+    ],
+)
+def test_bad_scenario_raises_one_line_naming_the_key(extra, key, words):
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(MINIMAL + extra, source="s.toml")
+    msg = str(err.value)
+    assert err.value.key == key
+    assert "\n" not in msg and msg.startswith("s.toml: ")
+    assert key in msg and words in msg
+
+
+def test_reference_keys_must_fit_the_kind():
+    text = MINIMAL.replace('kind = "sine"', 'kind = "sine"\nfrequencies_hz = [1.0, 2.0]')
+    with pytest.raises(ScenarioError, match=r'reference\.frequencies_hz is not used with kind = '
+                                            r'"sine"; it belongs to kind = "multisine"'):
+        loads_scenario(text)
+
+
+def test_loop_config_errors_come_back_prefixed_with_the_section():
+    with pytest.raises(ScenarioError, match=r"^<string>: run: sample_rate_hz = 2000 must exceed "
+                                            r"twice the stage resonance"):
+        loads_scenario(MINIMAL.replace("[run]", "[run]\nsample_rate_hz = 2000.0"))
+
+
+def test_duration_override_is_checked_like_the_file():
+    sc = loads_scenario(MINIMAL)
+    with pytest.raises(ScenarioError, match=r"run\.duration_s = 1e-05 gives 0 samples"):
+        sc.with_duration(1e-5)
+
+
+def test_square_scoring_skips_the_given_time_after_each_edge():
+    sc = loads_scenario("""
+    [run]
+    sample_rate_hz = 10000.0
+    duration_s = 0.2
+    [reference]
+    kind = "square"
+    frequency_hz = 10.0
+    low_um = 0.0
+    high_um = 10.0
+    [metrics]
+    start_s = 0.01
+    exclude_after_edges_s = 0.004
+    """)
+    t = np.arange(2000) / 1e4
+    k = np.arange(2000)  # sample index: edges every 500 samples, 40 samples skipped after each
+    expected = (k >= 100) & (k % 500 >= 40)
+    np.testing.assert_array_equal(sc.score_mask(t), expected)
