@@ -91,20 +91,24 @@ def _ode_run(form: str, t: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-# Achieved (measured) max |h_kernel - h_ode| over the run, vs the 2.54 um bound of h:
-#   printed form, 4 substeps: 4.1e-11 m. It does not change with substeps: it is the hold's
-#     rectangle rule, delta * u_k * dt = 2.1e-11 m at 100 V (the kernel's state after sample k
-#     already holds the creep of [t_k, t_k+1]), doubled where h crosses zero.
-#   rate form, 4 substeps: 1.8e-10 m (RK4 stepping over the sgn(h) jump of the slope where h
-#     crosses zero); 16 substeps: 1.0e-11 m.
+# Achieved (measured) max |h_kernel - h_ode| over the run, vs the 2.54 um bound of h. The
+# voltage moves by at most 0.063 V a sample here, so the default (max_substep_v = 1 V) takes
+# one RK4 sub-step per sample; smaller max_substep_v forces 4 and 16 sub-steps:
+#   printed form: 4.1e-11 m, whatever the sub-steps: it is the hold's rectangle rule,
+#     delta * u_k * dt = 2.1e-11 m at 100 V (the kernel's state after sample k already holds
+#     the creep of [t_k, t_k+1]), doubled where h crosses zero.
+#   rate form, 1 sub-step: 6.1e-10 m; 4 sub-steps: 1.8e-10 m (RK4 stepping over the sgn(h)
+#     jump of the slope where h crosses zero); 32 at the steepest sample: < 3e-11 m.
 @pytest.mark.parametrize(
-    ("form", "substeps", "tol"),
-    [("voltage", 4, 1e-10), ("rate", 4, 5e-10), ("rate", 16, 3e-11)],
+    ("form", "max_substep_v", "tol"),
+    [("voltage", 1.0, 1e-10), ("rate", 1.0, 1e-9), ("rate", 0.063 / 4, 5e-10),
+     ("rate", 0.063 / 32, 3e-11)],
 )
-def test_bouc_wen_kernel_matches_solve_ivp_for_smooth_input(form, substeps, tol):
+def test_bouc_wen_kernel_matches_solve_ivp_for_smooth_input(form, max_substep_v, tol):
     t = _sample_times()
     u = _u(t)
-    _, h_kernel = _kernel_run(BoucWenParams(delta_form=form, substeps=substeps), u)
+    params = BoucWenParams(delta_form=form, substeps=64, max_substep_v=max_substep_v)
+    _, h_kernel = _kernel_run(params, u)
     h_ode = _ode_run(form, t)
     err = np.max(np.abs(h_kernel - h_ode))
     assert err < tol

@@ -30,8 +30,8 @@ DELTA_FORMS = ("voltage", "rate")
 """Asymmetry term forms: ``"voltage"`` is the printed delta*u*sgn(h), ``"rate"`` delta*u'*sgn(h)."""
 
 # Layout of the parameter vector the kernels take.
-P_KV, P_X0, P_A, P_BETA, P_GAMMA, P_N, P_DELTA, P_FORM, P_SUBSTEPS = range(9)
-N_PARAMS = 9
+P_KV, P_X0, P_A, P_BETA, P_GAMMA, P_N, P_DELTA, P_FORM, P_SUBSTEPS, P_MAX_DU = range(10)
+N_PARAMS = 10
 # Layout of the state vector: hysteresis h (m) and the last applied voltage (V).
 S_H, S_U = 0, 1
 
@@ -59,7 +59,11 @@ class BoucWenParams:
         ``"voltage"`` (default) is the paper's printed ``delta u sgn(h)``; ``"rate"`` is
         ``delta u' sgn(h)``.
     substeps : int
-        RK4 sub-steps along each voltage jump (1-64).
+        Most RK4 sub-steps along one voltage jump (1-64).
+    max_substep_v : float
+        Largest voltage change of one RK4 sub-step, V (> 0). A jump of du volts takes
+        ceil(|du| / max_substep_v) sub-steps, at most ``substeps``: tracking at 50 kHz moves
+        the voltage by well under 1 V a sample (one sub-step), a 100 V step takes ``substeps``.
     """
 
     kv: float = 1.2e-7
@@ -70,7 +74,8 @@ class BoucWenParams:
     delta: float = 2.1e-8
     x0: float = 0.0
     delta_form: str = "voltage"
-    substeps: int = 4
+    substeps: int = 16
+    max_substep_v: float = 1.0
 
     def __post_init__(self) -> None:
         check_positive("kv", self.kv)
@@ -82,6 +87,7 @@ class BoucWenParams:
         check_finite("x0", self.x0)
         check_choice("delta_form", self.delta_form, DELTA_FORMS)
         check_int_range("substeps", self.substeps, 1, 64)
+        check_positive("max_substep_v", self.max_substep_v)
         if self.beta + self.gamma <= 0.0:
             raise ValueError(
                 f"beta + gamma = {self.beta + self.gamma:g} must be > 0 for a bounded loop"
@@ -122,6 +128,7 @@ class BoucWenParams:
         p[P_DELTA] = self.delta
         p[P_FORM] = DELTA_FORMS.index(self.delta_form)
         p[P_SUBSTEPS] = self.substeps
+        p[P_MAX_DU] = self.max_substep_v
         return p
 
 
@@ -169,7 +176,7 @@ def bouc_wen_step(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> float:
     h = s[S_H]
     du = u - s[S_U]
     if du != 0.0:
-        m = int(p[P_SUBSTEPS])
+        m = min(int(p[P_SUBSTEPS]), max(1, int(np.ceil(abs(du) / p[P_MAX_DU]))))
         step = du / m
         d = _sgn(du)
         for _ in range(m):
