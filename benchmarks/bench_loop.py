@@ -1,0 +1,542 @@
+"""Speed of the closed loop (issue 2, "Speed"): compiled loop against its baselines.
+
+Run from the repository root::
+
+    python benchmarks/bench_loop.py            # full run (about a minute)
+    python benchmarks/bench_loop.py --quick    # shorter records, fewer repeats
+    python benchmarks/bench_loop.py --json bench.json --profile
+
+Every implementation runs the same full chain of one axis (ZVD shaper, RMRAC, linearizer and
+observer, amplifier, asymmetric Bouc-Wen actuator with its RK4 sub-steps, stage, sensor) at
+50 kHz on the same desired displacement and the same sensor noise:
+
+- ``compiled``: :func:`piezoscan.loop.run_kernel` (numba), timed alone, and
+  :func:`piezoscan.loop.simulate` end to end (noise draw, arrays, result object);
+- ``python-control``: the loop as an ``interconnect`` of discrete-time nonlinear I/O systems
+  (``control.nlsys``; the linear blocks are ``control.ss`` systems wrapped in ``nlsys``),
+  simulated by ``input_output_response``;
+- ``python blocks``: a plain-Python loop over the block objects (``InputShaper.step``,
+  ``RMRAC.step``, ``Linearizer.step``/``observe``, ``Amplifier.step``, ``Actuator.step``,
+  ``StageAxis.step``, ``Sensor.step``);
+- ``C``: ``loop_c/loop.c``, the same algorithm in C compiled now with ``cc -O2``, via ctypes;
+- ``ControllerChain.step``: the one-sample controller side called from Python.
+
+Every figure is the best of several repeats (machines are noisy) and every ratio is taken
+against the compiled loop measured in the same run. Nothing here is asserted by a test; the
+equality of the signals is (tests/test_benchmarks.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+_HERE = Path(__file__).resolve().parent
+try:  # an installed piezoscan, else the source tree next to this file
+    import piezoscan  # noqa: F401
+except ImportError:  # pragma: no cover - depends on the environment
+    sys.path.insert(0, str(_HERE.parent / "src"))
+if str(_HERE) not in sys.path:
+    sys.path.insert(0, str(_HERE))
+
+import loop_c  # noqa: E402
+
+from piezoscan import references  # noqa: E402
+from piezoscan.control import MODES, RMRAC, controller_step, report_saturation  # noqa: E402
+from piezoscan.hysteresis import (  # noqa: E402
+    Actuator,
+    BoucWenParams,
+    Linearizer,
+    actuator_displacement,
+    bouc_wen_step,
+    linearize,
+)
+from piezoscan.loop import (  # noqa: E402
+    SIGNALS,
+    ControllerChain,
+    LoopConfig,
+    run_kernel,
+    shaper_for,
+    simulate,
+)
+from piezoscan.stage import Amplifier, Sensor, StageAxis, amplifier_step, sensor_step  # noqa: E402
+
+COLUMNS = SIGNALS[2:]
+"""Signals in the columns of the loop's output array (r, x_m, ..., saturated)."""
+N_OUT = len(COLUMNS)
+
+TARGET_STEPS_PER_S = 1e6
+TARGET_VS_CONTROL = 200.0
+TARGET_VS_PYTHON = 20.0
+TARGET_VS_C = 2.0
+TARGET_STEP_US = 5.0
+
+
+# ---------------------------------------------------------------------------------------------
+# The loop, five ways
+
+
+def default_config() -> LoopConfig:
+    """The benchmarked configuration: the library defaults (ZVD, RMRAC, linearizer, 4 sub-steps)."""
+    return LoopConfig()
+
+
+def desired(n: int, config: LoopConfig) -> np.ndarray:
+    """Desired displacement of ``n`` samples: a 10 Hz sine between 1 and 21 um, m."""
+    t = np.arange(n) * config.sample_time
+    return references.sine(t, 10.0, 1e-6, 21e-6)
+
+
+def kernel_args(
+    config: LoopConfig, x_d: np.ndarray, f: np.ndarray | None = None
+) -> tuple:
+    """Fresh arguments of :func:`piezoscan.loop.run_kernel` for one run, as in ``simulate``.
+
+    Returns the tuple ``(x_d, f, noise, dt, taps, ..., out)``; the C loop takes the same tuple.
+    """
+    x_d = np.ascontiguousarray(x_d, dtype=float)
+    n = x_d.shape[0]
+    f = np.zeros(n) if f is None else np.ascontiguousarray(f, dtype=float)
+    dt = config.sample_time
+    ch = ControllerChain(config)
+    Ad, Bd = config.stage.discretize(dt)
+    return (
+        x_d, f, config.sensor.noise(n), dt, ch.taps, ch.shaper_buf, ch.r_scale, ch.Adm, ch.Bdm,
+        ch.s_ref, ch.mode, ch.cp, ch.cs, ch.lin_on, ch.p_obs, ch.s_obs, ch.amp_p,
+        config.actuator.as_array(), np.zeros(2), Ad, Bd, np.zeros(2),
+        config.sensor.as_array(dt), np.zeros(2), np.zeros((n, N_OUT)),
+    )
+
+
+def run_compiled(config: LoopConfig, x_d: np.ndarray) -> np.ndarray:
+    """Output array (n x 13, :data:`COLUMNS`) of the numba loop kernel."""
+    args = kernel_args(config, x_d)
+    run_kernel(*args)
+    return args[-1]
+
+
+def run_c(config: LoopConfig, x_d: np.ndarray) -> np.ndarray:
+    """Output array (n x 13) of the C loop (compiles ``loop_c/loop.c`` on first use)."""
+    args = kernel_args(config, x_d)
+    loop_c.run_loop(*args)
+    return args[-1]
+
+
+def run_blocks(config: LoopConfig, x_d: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
+    """Output array (n x 13) of a plain-Python loop over the block objects.
+
+    The order is that of :func:`piezoscan.loop.run_kernel`. The sensor object draws its own
+    noise from its seed (the same sequence as ``SensorParams.noise``). ``h`` is recovered from
+    the actuator displacement, so it equals the kernel's to rounding only.
+    """
+    if config.controller != "rmrac":
+        raise ValueError("run_blocks runs the RMRAC loop only")
+    n = len(x_d)
+    f = np.zeros(n) if f is None else f
+    dt = config.sample_time
+    shaper = shaper_for(config)
+    ctrl = RMRAC(config.rmrac, dt)
+    lin = Linearizer(config.observer_params, dt)
+    amp = Amplifier(config.amplifier)
+    act = Actuator(config.actuator, dt)
+    stage = StageAxis(config.stage, dt)
+    sensor = Sensor(config.sensor, dt)
+    kv, x0 = config.actuator.kv, config.actuator.x0
+    r_scale = config.rmrac.r_scale
+    lin_on = config.linearize
+    gains = ctrl.state  # phi0, phi1, phi2 at 0..2, e_hat at 6
+    out = np.zeros((n, N_OUT))
+    sat = False
+    for k in range(n):
+        x = stage.x
+        y = sensor.step(x)
+        r = shaper.step(x_d[k]) / r_scale
+        xm = ctrl.xm
+        u = ctrl.step(r, y, sat)
+        u_ff = lin.step(u) if lin_on else u
+        u_a = amp.step(u_ff)
+        sat = amp.saturated
+        if lin_on:
+            lin.observe(u_a)
+        x_pa = act.step(u_a)
+        stage.step(x_pa / kv, f[k])
+        out[k] = (r, xm, x, y, u, u_a, x_pa - (kv * u_a + x0), lin.h_hat,
+                  gains[0], gains[1], gains[2], gains[6], 1.0 if sat else 0.0)
+    return out
+
+
+def build_interconnect(config: LoopConfig):
+    """The loop as a python-control ``interconnect`` of discrete-time nonlinear I/O systems.
+
+    Blocks (signals connected by name): shaper (FIR, ``ss``), reference model (eq. 42, ``ss``),
+    sensor, controller, linearizer with its observer, amplifier, actuator (``nlsys`` whose
+    update and output functions call the library's scalar kernels on copies of their states)
+    and stage (``ss`` of the exact ZOH matrices). Exogenous inputs ``x_d``, ``f``, ``noise``;
+    outputs the :data:`COLUMNS`.
+
+    Returns
+    -------
+    (control.InterconnectedSystem, numpy.ndarray)
+        The system and its initial state.
+    """
+    import control as ct
+
+    dt = config.sample_time
+    ch = ControllerChain(config)
+    taps, r_scale = ch.taps, ch.r_scale
+    mode, cp = ch.mode, ch.cp
+    lin_on, p_obs, amp_p = ch.lin_on, ch.p_obs, ch.amp_p
+    p_act = config.actuator.as_array()
+    kv = p_act[0]
+    sens_p = config.sensor.as_array(dt)
+    Ad, Bd = config.stage.discretize(dt)
+    x0 = {}
+
+    def linear(name, A, B, C, D, inputs, outputs):
+        sys_ = ct.nlsys(ct.ss(A, B, C, D, dt), inputs=inputs, outputs=outputs, dt=dt,
+                        name=name)
+        x0[name] = np.zeros(np.shape(A)[0])
+        return sys_
+
+    nt = taps.shape[0]
+    if nt > 1:  # state: the previous nt-1 inputs
+        A = np.eye(nt - 1, k=-1)
+        B = np.zeros((nt - 1, 1))
+        B[0, 0] = 1.0
+        shaper = linear("shaper", A, B, taps[None, 1:] / r_scale, [[taps[0] / r_scale]],
+                        ["x_d"], ["r"])
+    else:
+        shaper = ct.nlsys(None, lambda t, x, u, p: u * (taps[0] / r_scale), inputs=["x_d"],
+                          outputs=["r"], dt=dt, name="shaper")
+    refmodel = linear("reference", ch.Adm, ch.Bdm[:, :1], np.eye(2), np.zeros((2, 1)),
+                      ["r"], ["xm", "xm_dot"])
+    stage = linear("stage", Ad, Bd, [[1.0, 0.0]], [[0.0, 0.0]], ["v", "f"], ["x"])
+
+    def sensor_upd(t, s, u, p):
+        s = s.copy()
+        sensor_step(sens_p, s, u[0], u[1])
+        return s
+
+    def sensor_out(t, s, u, p):
+        return np.array([sensor_step(sens_p, s.copy(), u[0], u[1])])
+
+    sensor = ct.nlsys(sensor_upd, sensor_out, inputs=["x", "noise"], outputs=["y"],
+                      states=2, dt=dt, name="sensor")
+    x0["sensor"] = np.zeros(2)
+
+    def ctrl_eval(s, u):
+        s = s.copy()
+        v = controller_step(mode, cp, s, u[0], u[1], u[2], u[3], dt)
+        return s, v
+
+    def ctrl_upd(t, s, u, p):
+        s, _ = ctrl_eval(s, u)
+        report_saturation(mode, s, u[4] > 0.5)
+        return s
+
+    def ctrl_out(t, s, u, p):
+        s, v = ctrl_eval(s, u)
+        if mode == MODES["rmrac"]:
+            return np.array([v, s[0], s[1], s[2], s[6]])
+        return np.array([v, 0.0, 0.0, 0.0, 0.0])
+
+    cs0 = ch.cs.copy()
+    ctrl = ct.nlsys(ctrl_upd, ctrl_out, inputs=["r", "xm", "xm_dot", "y", "sat"],
+                    outputs=["u", "phi0", "phi1", "phi2", "e_hat"], states=cs0.shape[0],
+                    dt=dt, name="controller")
+    x0["controller"] = cs0
+
+    def lin_upd(t, s, u, p):
+        s = s.copy()
+        if lin_on:
+            bouc_wen_step(p_obs, s, u[1], dt)
+        return s
+
+    def lin_out(t, s, u, p):
+        u_ff = linearize(p_obs, s, u[0]) if lin_on else u[0]
+        return np.array([u_ff, lin_upd(t, s, u, p)[0]])
+
+    lin = ct.nlsys(lin_upd, lin_out, inputs=["u", "u_a"], outputs=["u_ff", "h_hat"],
+                   states=2, dt=dt, name="linearizer")
+    x0["linearizer"] = np.zeros(2)
+
+    def amp_out(t, s, u, p):
+        u_a, sat = amplifier_step(amp_p, u[0])
+        return np.array([u_a, 1.0 if sat else 0.0])
+
+    amp = ct.nlsys(None, amp_out, inputs=["u_ff"], outputs=["u_a", "sat"], dt=dt,
+                   name="amplifier")
+
+    def act_upd(t, s, u, p):
+        s = s.copy()
+        bouc_wen_step(p_act, s, u[0], dt)
+        return s
+
+    def act_out(t, s, u, p):
+        h = bouc_wen_step(p_act, s.copy(), u[0], dt)
+        return np.array([h, actuator_displacement(p_act, u[0], h) / kv])
+
+    act = ct.nlsys(act_upd, act_out, inputs=["u_a"], outputs=["h", "v"], states=2, dt=dt,
+                   name="actuator")
+    x0["actuator"] = np.zeros(2)
+
+    blocks = [sensor, shaper, refmodel, ctrl, lin, amp, act, stage]
+    outlist = ["r", "xm", "x", "y", "u", "u_a", "h", "h_hat", "phi0", "phi1", "phi2",
+               "e_hat", "sat"]
+    loop = ct.interconnect(blocks, inplist=["x_d", "f", "noise"], outlist=outlist, dt=dt,
+                           name="piezoscan_loop")
+    X0 = np.concatenate([x0.get(b.name, np.zeros(0)) for b in blocks])
+    return loop, X0
+
+
+def run_interconnect(config: LoopConfig, x_d: np.ndarray, system=None) -> np.ndarray:
+    """Output array (n x 13) of the python-control loop (``input_output_response``)."""
+    import control as ct
+
+    loop, X0 = system if system is not None else build_interconnect(config)
+    n = len(x_d)
+    T = np.arange(n) * config.sample_time
+    U = np.vstack([x_d, np.zeros(n), config.sensor.noise(n)])
+    resp = ct.input_output_response(loop, T, U, X0)
+    return np.asarray(resp.outputs).T
+
+
+# ---------------------------------------------------------------------------------------------
+# Timing
+
+
+def best_time(fn: Callable[[], object], repeats: int) -> float:
+    """Smallest wall time (s) of ``repeats`` calls of ``fn``."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def time_kernel(config: LoopConfig, x_d: np.ndarray, repeats: int, runner=run_kernel) -> float:
+    """Best time (s) of the loop kernel ``runner`` alone, on fresh arguments each repeat."""
+    best = np.inf
+    for _ in range(repeats):
+        args = kernel_args(config, x_d)
+        t0 = time.perf_counter()
+        runner(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def time_chain_step(config: LoopConfig, n: int, repeats: int) -> float:
+    """Best time per call (s) of ``ControllerChain.step`` over ``n`` calls from Python."""
+    x_d = desired(n, config).tolist()
+    y = (0.9 * np.asarray(x_d)).tolist()
+    best = np.inf
+    for _ in range(repeats):
+        chain = ControllerChain(config)
+        step = chain.step
+        t0 = time.perf_counter()
+        for k in range(n):
+            step(x_d[k], y[k])
+        best = min(best, time.perf_counter() - t0)
+    return best / n
+
+
+def machine() -> dict:
+    """Where the numbers were measured: CPU model, core count, versions, date."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cc = loop_c.compiler()
+    cc_version = None
+    if cc is not None:
+        proc = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False)
+        cc_version = proc.stdout.splitlines()[0] if proc.stdout else None
+    import control
+    import numba
+
+    return {
+        "cpu": cpu,
+        "nproc": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "control": control.__version__,
+        "cc": cc_version,
+        "date": datetime.date.today().isoformat(),
+        "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+    }
+
+
+def measure(quick: bool = False, log=print) -> dict:
+    """Run every benchmark; return the numbers (rates in steps/s, times in s)."""
+    config = default_config()
+    # Short records and many rounds: the best round is the one a busy machine left alone.
+    n_fast = 100_000 if quick else 250_000
+    n_ctl = 400 if quick else 2000
+    n_py = 4000 if quick else 10_000
+    n_step = 20_000 if quick else 50_000
+    rep_fast = 5 if quick else 15
+    rep_slow = 2 if quick else 5
+    rep_ctl = 1 if quick else 3
+    x_fast = desired(n_fast, config)
+
+    log("warming up (numba cache, C compile)...")
+    run_compiled(config, x_fast[:1000])
+    simulate(config, x_fast[:1000])
+    has_c = loop_c.compiler() is not None
+    if has_c:
+        run_c(config, x_fast[:1000])
+
+    res: dict = {"config": {"sample_rate_hz": config.sample_rate_hz, "shaper": config.shaper,
+                            "controller": config.controller, "linearize": config.linearize,
+                            "substeps": config.actuator.substeps,
+                            "shaper_taps": int(config.shaper_taps().shape[0])}}
+    # The three fast loops take turns, so that a busy machine slows them alike.
+    log(f"compiled run_kernel, simulate() and C loop, {n_fast} steps, best of {rep_fast} "
+        "interleaved rounds...")
+    best = {"compiled": np.inf, "simulate": np.inf, "c": np.inf}
+    for _ in range(rep_fast):
+        best["compiled"] = min(best["compiled"], time_kernel(config, x_fast, 1))
+        best["simulate"] = min(best["simulate"], best_time(lambda: simulate(config, x_fast), 1))
+        if has_c:
+            best["c"] = min(best["c"], time_kernel(config, x_fast, 1, runner=loop_c.run_loop))
+    for key, t in best.items():
+        if np.isfinite(t):
+            res[key] = {"steps": n_fast, "time_s": t, "steps_per_s": n_fast / t}
+    log(f"plain-Python block objects, {n_py} steps x {rep_slow}...")
+    x_py = x_fast[:n_py]
+    t = best_time(lambda: run_blocks(config, x_py), rep_slow)
+    res["python_blocks"] = {"steps": n_py, "time_s": t, "steps_per_s": n_py / t}
+    log(f"python-control interconnect, {n_ctl} steps x {rep_ctl}...")
+    system = build_interconnect(config)
+    x_ctl = x_fast[:n_ctl]
+    t = best_time(lambda: run_interconnect(config, x_ctl, system), rep_ctl)
+    res["python_control"] = {"steps": n_ctl, "time_s": t, "steps_per_s": n_ctl / t}
+    log(f"ControllerChain.step from Python, {n_step} calls x {rep_fast}...")
+    t = time_chain_step(config, n_step, rep_fast)
+    res["chain_step"] = {"calls": n_step, "time_per_call_s": t}
+    return res
+
+
+def profile(quick: bool = False, log=print) -> dict:
+    """run_kernel rate (steps/s) with blocks switched off one at a time, to see what dominates."""
+    base = default_config()
+    one = BoucWenParams(substeps=1)
+    variants = {
+        "full chain": base,
+        "shaper off": replace(base, shaper="none"),
+        "controller open": replace(base, controller="open"),
+        "linearizer/observer off": replace(base, linearize=False),
+        "substeps 1 (actuator, observer)": replace(base, actuator=one),
+        "shaper off, open, substeps 1": replace(base, shaper="none", controller="open",
+                                                actuator=one),
+        "shaper off, open, no linearizer, substeps 1": replace(
+            base, shaper="none", controller="open", linearize=False, actuator=one),
+    }
+    n = 200_000 if quick else 500_000
+    x_d = desired(n, base)
+    out = {}
+    for name, cfg in variants.items():
+        run_compiled(cfg, x_d[:100])
+        out[name] = n / time_kernel(cfg, x_d, 3 if quick else 5)
+        log(f"  {name:45s} {out[name]:12,.0f} steps/s")
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Report
+
+
+def table(res: dict) -> list[dict]:
+    """Rows of the report: name, rate, time per step, ratio to the compiled loop, target, pass.
+
+    ``ratio`` is (time per step of the row) / (time per step of the compiled loop): how many
+    times faster the compiled loop is.
+    """
+    ref = res["compiled"]["steps_per_s"]
+    rows = [
+        {"name": "compiled loop (run_kernel)", "steps_per_s": ref, "ratio": 1.0,
+         "target": ">= 1e6 steps/s", "pass": ref >= TARGET_STEPS_PER_S},
+    ]
+    sim = res["simulate"]["steps_per_s"]
+    rows.append({"name": "compiled loop (simulate, end to end)", "steps_per_s": sim,
+                 "ratio": ref / sim, "target": "(reported)", "pass": None})
+    if "c" in res:
+        c = res["c"]["steps_per_s"]
+        rows.append({"name": "C loop (cc -O2, ctypes)", "steps_per_s": c, "ratio": ref / c,
+                     "target": f"compiled within {TARGET_VS_C:g}x of C",
+                     "pass": c / ref <= TARGET_VS_C})
+    py = res["python_blocks"]["steps_per_s"]
+    rows.append({"name": "plain-Python loop over the blocks", "steps_per_s": py,
+                 "ratio": ref / py, "target": f"ratio >= {TARGET_VS_PYTHON:g}",
+                 "pass": ref / py >= TARGET_VS_PYTHON})
+    pc = res["python_control"]["steps_per_s"]
+    rows.append({"name": "python-control interconnect", "steps_per_s": pc, "ratio": ref / pc,
+                 "target": f"ratio >= {TARGET_VS_CONTROL:g}",
+                 "pass": ref / pc >= TARGET_VS_CONTROL})
+    t = res["chain_step"]["time_per_call_s"]
+    rows.append({"name": "ControllerChain.step (one sample)", "steps_per_s": 1.0 / t,
+                 "ratio": ref * t, "target": f"< {TARGET_STEP_US:g} us/call",
+                 "pass": t * 1e6 < TARGET_STEP_US})
+    for row in rows:
+        row["us_per_step"] = 1e6 / row["steps_per_s"]
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """The rows as a Markdown table."""
+    lines = ["| benchmark | steps/s | us/step | ratio | target | pass |",
+             "|---|---:|---:|---:|---|---|"]
+    for r in rows:
+        ok = "-" if r["pass"] is None else ("PASS" if r["pass"] else "FAIL")
+        lines.append(f"| {r['name']} | {r['steps_per_s']:,.0f} | {r['us_per_step']:.3g} | "
+                     f"{r['ratio']:.3g} | {r['target']} | {ok} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: run the benchmarks, print the table, optionally write JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="shorter records, fewer repeats")
+    parser.add_argument("--json", metavar="FILE", help="write every number to FILE")
+    parser.add_argument("--profile", action="store_true",
+                        help="also time run_kernel with blocks switched off")
+    args = parser.parse_args(argv)
+
+    info = machine()
+    print(f"machine: {info['cpu']}, {info['nproc']} cores; python {info['python']}, "
+          f"numba {info['numba']}, control {info['control']}; {info['cc']}; {info['date']}; "
+          f"load average {info['load_average_1min']}")
+    res = measure(quick=args.quick)
+    rows = table(res)
+    print()
+    print(format_table(rows))
+    print("ratio = time per step / time per step of the compiled loop (run_kernel), same run.")
+    doc = {"machine": info, "quick": args.quick, "results": res, "table": rows}
+    if args.profile:
+        print("\nprofile: run_kernel with blocks switched off")
+        doc["profile_steps_per_s"] = profile(quick=args.quick)
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""The closed loop in C (``loop.c``), compiled at run time with the system compiler, via ctypes.
+
+Used only by the speed benchmark and its equality test. Nothing compiled is committed: the
+shared library is built with ``cc -O2`` in a temporary directory the first time it is needed.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+SOURCE = Path(__file__).with_name("loop.c")
+CFLAGS = ("-O2", "-shared", "-fPIC")
+_LIB: ctypes.CDLL | None = None
+
+_D = ctypes.POINTER(ctypes.c_double)
+_ARGTYPES = [
+    ctypes.c_long, _D, _D, _D, ctypes.c_double,  # n, x_d, f, noise, dt
+    _D, ctypes.c_long, _D, ctypes.c_double,  # taps, ntaps, shaper_buf, r_scale
+    _D, _D, _D,  # Adm, Bdm, s_ref
+    ctypes.c_int, _D, _D,  # mode, cp, cs
+    ctypes.c_int, _D, _D, _D,  # lin_on, p_obs, s_obs, amp_p
+    _D, _D, _D, _D, _D,  # p_act, s_act, Ad, Bd, s_stage
+    _D, _D, _D,  # sens_p, s_sens, out
+]
+
+
+def compiler() -> str | None:
+    """Path of the system C compiler (``$CC`` or ``cc``), or None when there is none."""
+    return shutil.which(os.environ.get("CC", "cc"))
+
+
+def load() -> ctypes.CDLL:
+    """Compile ``loop.c`` (once per process) and return the loaded library.
+
+    Raises
+    ------
+    RuntimeError
+        If there is no C compiler or the compilation fails.
+    """
+    global _LIB
+    if _LIB is not None:
+        return _LIB
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (set CC or install cc)")
+    with tempfile.TemporaryDirectory(prefix="piezoscan_loop_c_") as tmp:
+        lib_path = Path(tmp) / "libloop.so"
+        cmd = [cc, *CFLAGS, "-o", str(lib_path), str(SOURCE), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+        lib = ctypes.CDLL(str(lib_path))  # stays mapped after the directory is removed
+    lib.run_loop.argtypes = _ARGTYPES
+    lib.run_loop.restype = ctypes.c_int
+    _LIB = lib
+    return lib
+
+
+def _ptr(a: np.ndarray):
+    if a.dtype != np.float64 or not a.flags.c_contiguous:
+        raise ValueError("arrays passed to the C loop must be C-contiguous float64")
+    return a.ctypes.data_as(_D)
+
+
+def run_loop(
+    x_d, f, noise, dt, taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on,
+    p_obs, s_obs, amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
+) -> None:
+    """Run the C loop; the arguments are those of :func:`piezoscan.loop.run_kernel`.
+
+    States and ``out`` are updated in place, as with the compiled Python kernel.
+    """
+    lib = load()
+    n = x_d.shape[0]
+    if out.shape != (n, 13) or f.shape[0] != n or noise.shape[0] != n:
+        raise ValueError("x_d, f, noise and out must have n rows (out n x 13)")
+    if shaper_buf.shape != taps.shape:
+        raise ValueError("taps and shaper_buf must have the same length")
+    lib.run_loop(
+        n, _ptr(x_d), _ptr(f), _ptr(noise), float(dt), _ptr(taps), taps.shape[0],
+        _ptr(shaper_buf), float(r_scale), _ptr(Adm), _ptr(Bdm), _ptr(s_ref), int(mode),
+        _ptr(cp), _ptr(cs), int(bool(lin_on)), _ptr(p_obs), _ptr(s_obs), _ptr(amp_p),
+        _ptr(p_act), _ptr(s_act), _ptr(Ad), _ptr(Bd), _ptr(s_stage), _ptr(sens_p),
+        _ptr(s_sens), _ptr(out),
+    )

@@ -1,0 +1,125 @@
+"""The speed benchmark compares like with like: every implementation gives the same signals.
+
+benchmarks/bench_loop.py times the compiled loop against a C re-implementation, a
+python-control interconnect and a plain-Python loop over the block objects. These tests prove,
+on short records, that those produce the signals of ``piezoscan.loop.simulate`` (the C loop
+bit for bit). Nothing here is timed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from piezoscan.loop import simulate
+from piezoscan.stage import SensorParams
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_loop.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_loop", BENCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def reference(bench, config, x_d) -> np.ndarray:
+    """Columns r, x_m, ..., saturated of simulate(): the numbers everything is compared with."""
+    res = simulate(config, x_d)
+    return np.column_stack([getattr(res, name) for name in bench.COLUMNS])
+
+
+def assert_signals_close(bench, got, want, rtol):
+    """Each signal within ``rtol`` of its own peak magnitude (a unit-free tolerance)."""
+    assert got.shape == want.shape
+    for j, name in enumerate(bench.COLUMNS):
+        scale = max(np.max(np.abs(want[:, j])), 1e-300)
+        err = np.max(np.abs(got[:, j] - want[:, j])) / scale
+        assert err <= rtol, f"{name}: relative error {err:.3g} > {rtol:g}"
+
+
+def configs(bench):
+    """The benchmarked chain, plus variants that exercise the other branches of the kernels."""
+    base = bench.default_config()
+    return {
+        "default (zvd, rmrac, linearizer)": base,
+        "pid, no shaper, sensor delay and bandwidth": replace(
+            base, controller="pid", shaper="none",
+            sensor=SensorParams(delay_samples=1, bandwidth_hz=20e3, seed=3)),
+        "open loop, no linearizer": replace(base, controller="open", linearize=False),
+    }
+
+
+def test_c_loop_gives_the_signals_of_simulate_bit_for_bit(bench):
+    if bench.loop_c.compiler() is None:
+        pytest.skip("no C compiler (cc) on this machine")
+    for label, config in configs(bench).items():
+        x_d = bench.desired(3000, config)
+        got = bench.run_c(config, x_d)
+        want = reference(bench, config, x_d)
+        assert np.array_equal(got, want), label
+
+
+def test_c_loop_leaves_the_states_where_the_compiled_kernel_leaves_them(bench):
+    if bench.loop_c.compiler() is None:
+        pytest.skip("no C compiler (cc) on this machine")
+    config = bench.default_config()
+    x_d = bench.desired(1000, config)
+    a = bench.kernel_args(config, x_d)
+    b = bench.kernel_args(config, x_d)
+    bench.run_kernel(*a)
+    bench.loop_c.run_loop(*b)
+    for i, (sa, sb) in enumerate(zip(a, b, strict=True)):
+        if isinstance(sa, np.ndarray):
+            assert np.array_equal(sa, sb), f"argument {i}"
+
+
+def test_python_control_interconnect_gives_the_signals_of_simulate(bench):
+    config = bench.default_config()
+    x_d = bench.desired(150, config)  # past the ZVD's 40-sample delay, RMRAC adapting
+    got = bench.run_interconnect(config, x_d)
+    want = reference(bench, config, x_d)
+    assert np.max(np.abs(want[:, 2])) > 1e-7  # the stage has moved
+    # Linear blocks are python-control state-space systems: equal to rounding.
+    assert_signals_close(bench, got, want, rtol=1e-12)
+
+
+def test_plain_python_loop_over_the_blocks_gives_the_signals_of_simulate(bench):
+    config = bench.default_config()
+    x_d = bench.desired(2000, config)
+    got = bench.run_blocks(config, x_d)
+    want = reference(bench, config, x_d)
+    h = bench.COLUMNS.index("h")
+    others = [j for j in range(len(bench.COLUMNS)) if j != h]
+    assert np.array_equal(got[:, others], want[:, others])
+    # h is recovered from the actuator displacement, so equal to rounding only.
+    assert_signals_close(bench, got, want, rtol=1e-12)
+
+
+def test_benchmark_table_applies_the_issue_targets(bench):
+    # Synthetic numbers (no timing): compiled 2e6/s, C 1.5e6/s, Python 5e4/s, control 5e3/s.
+    res = {
+        "compiled": {"steps_per_s": 2e6},
+        "simulate": {"steps_per_s": 1.5e6},
+        "c": {"steps_per_s": 1.5e6},
+        "python_blocks": {"steps_per_s": 5e4},
+        "python_control": {"steps_per_s": 5e3},
+        "chain_step": {"time_per_call_s": 3e-6},
+    }
+    rows = {r["name"]: r for r in bench.table(res)}
+    assert rows["compiled loop (run_kernel)"]["pass"]
+    assert rows["C loop (cc -O2, ctypes)"]["ratio"] == pytest.approx(2e6 / 1.5e6)
+    assert rows["C loop (cc -O2, ctypes)"]["pass"]
+    assert rows["plain-Python loop over the blocks"]["ratio"] == pytest.approx(40.0)
+    assert rows["plain-Python loop over the blocks"]["pass"]
+    assert rows["python-control interconnect"]["ratio"] == pytest.approx(400.0)
+    assert rows["ControllerChain.step (one sample)"]["us_per_step"] == pytest.approx(3.0)
+    res["python_control"]["steps_per_s"] = 2e4  # only 100x slower: fails the 200x target
+    rows = {r["name"]: r for r in bench.table(res)}
+    assert not rows["python-control interconnect"]["pass"]
