@@ -1,0 +1,184 @@
+"""Excitation signals a user plays on the rig to identify it (SI: s, V).
+
+Each generator returns ``(t, u)`` sampled at ``rate_hz`` and is checked against the amplifier's
+voltage limits (default 0-150 V): a signal that would leave them is refused, never clipped.
+
+- ``sine``: the 10 Hz sine of Fig. 2, ``offset - amplitude cos(2 pi f t)`` (starts at rest at
+  the bottom of the swing, so a record starts from h = 0);
+- ``square``: the square voltage of Fig. 4 (high for the first half period);
+- ``chirp``: a linear chirp over the resonance (default 200 Hz - 3 kHz) around an offset;
+- ``multisine``: a Schroeder-phased multisine of equal lines over the same band, an integer
+  number of periods long (flat spectrum, low crest factor);
+- ``step``: one step from ``offset`` to ``offset + amplitude`` after a rest;
+- ``staircase``: up and down in equal steps with DC holds (determines the creep-like delta of
+  the printed Bouc-Wen form far better than a sine).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy import signal
+
+from ..stage import AmplifierParams
+from ..validation import check_int_range, check_positive, check_range
+
+KINDS = ("sine", "square", "chirp", "multisine", "step", "staircase")
+"""Excitation kinds, in the order of the command's help."""
+
+DEFAULTS = {
+    # kind: (amplitude V, offset V, duration s, f_low Hz, f_high Hz)
+    "sine": dict(amplitude=50.0, offset=50.0, duration=1.0, frequency=10.0),
+    "square": dict(amplitude=50.0, offset=50.0, duration=0.2, frequency=10.0),
+    "chirp": dict(amplitude=5.0, offset=75.0, duration=1.0, f_low=200.0, f_high=3000.0),
+    "multisine": dict(amplitude=5.0, offset=75.0, duration=1.0, f_low=200.0, f_high=3000.0),
+    "step": dict(amplitude=10.0, offset=70.0, duration=0.05, delay=0.005),
+    "staircase": dict(amplitude=50.0, offset=50.0, duration=2.0, levels=4),
+}
+"""Default settings of each kind (amplitude and offset in V, times in s, frequencies in Hz)."""
+
+
+def _time(rate_hz: float, duration: float) -> np.ndarray:
+    fs = check_positive("rate", rate_hz)
+    d = check_positive("duration", duration)
+    n = int(round(d * fs))
+    if n < 2:
+        raise ValueError(f"duration = {duration:g} s at rate = {rate_hz:g} Hz gives {n} samples")
+    return np.arange(n) / fs
+
+
+def _check_band(rate_hz: float, f_low: float, f_high: float) -> None:
+    check_positive("f_low", f_low)
+    check_positive("f_high", f_high)
+    if f_high <= f_low:
+        raise ValueError(f"f_high = {f_high:g} Hz must be above f_low = {f_low:g} Hz")
+    if f_high >= 0.5 * rate_hz:
+        raise ValueError(
+            f"f_high = {f_high:g} Hz must be below half the sample rate ({0.5 * rate_hz:g} Hz)"
+        )
+
+
+def generate(
+    kind: str,
+    rate_hz: float = 50e3,
+    *,
+    amplitude: float | None = None,
+    offset: float | None = None,
+    duration: float | None = None,
+    frequency: float | None = None,
+    f_low: float | None = None,
+    f_high: float | None = None,
+    delay: float | None = None,
+    levels: int | None = None,
+    amplifier: AmplifierParams | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Excitation ``kind`` as (t in s, u in V); unset options take :data:`DEFAULTS`.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    rate_hz : float
+        Sample rate, Hz.
+    amplitude, offset : float
+        Swing around / level of the signal, V (for ``step``: the step size and the start level).
+    duration : float
+        Length, s.
+    frequency : float
+        Fundamental of ``sine`` and ``square``, Hz.
+    f_low, f_high : float
+        Band of ``chirp`` and ``multisine``, Hz (below half the sample rate).
+    delay : float
+        Rest before the ``step``, s.
+    levels : int
+        Steps up (and down) of ``staircase``.
+    amplifier : AmplifierParams
+        Voltage limits to respect (default 0-150 V).
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, a bad option, or a signal leaving the amplifier limits.
+    """
+    if kind not in DEFAULTS:
+        raise ValueError(f"unknown excitation {kind!r}; use one of {', '.join(KINDS)}")
+    given = dict(amplitude=amplitude, offset=offset, duration=duration, frequency=frequency,
+                 f_low=f_low, f_high=f_high, delay=delay, levels=levels)
+    opts = dict(DEFAULTS[kind])
+    for k, v in given.items():
+        if v is None:
+            continue
+        if k not in opts:
+            raise ValueError(f"option {k!r} does not apply to a {kind} excitation")
+        opts[k] = v
+    a = check_range("amplitude", opts["amplitude"], 0.0, low_open=True)
+    off = check_range("offset", opts["offset"])
+    t = _time(rate_hz, opts["duration"])
+    if kind == "sine":
+        f = check_positive("frequency", opts["frequency"])
+        u = off - a * np.cos(2 * np.pi * f * t)
+    elif kind == "square":
+        f = check_positive("frequency", opts["frequency"])
+        u = np.where(np.mod(t * f, 1.0) < 0.5, off + a, off - a)
+    elif kind == "chirp":
+        _check_band(rate_hz, opts["f_low"], opts["f_high"])
+        u = off + a * signal.chirp(t, opts["f_low"], t[-1], opts["f_high"], method="linear",
+                                   phi=-90.0)
+    elif kind == "multisine":
+        _check_band(rate_hz, opts["f_low"], opts["f_high"])
+        u = off + a * _multisine(t, rate_hz, opts["f_low"], opts["f_high"])
+    elif kind == "step":
+        d = check_range("delay", opts["delay"], 0.0)
+        if d >= t[-1]:
+            raise ValueError(f"delay = {d:g} s must be shorter than the duration")
+        u = np.where(t >= d - 0.5 / rate_hz, off + a, off)
+    else:
+        m = check_int_range("levels", opts["levels"], 1, 1000)
+        steps = np.concatenate([np.arange(m + 1), np.arange(m - 1, -1, -1)])
+        idx = np.minimum((t / t[-1] * steps.shape[0]).astype(int), steps.shape[0] - 1)
+        u = off - a + 2 * a * steps[idx] / m
+    check_limits(u, amplifier)
+    return t, u
+
+
+def _multisine(t: np.ndarray, rate_hz: float, f_low: float, f_high: float) -> np.ndarray:
+    """Schroeder-phased multisine, unit peak, lines on the grid of the period below."""
+    # Period: about 0.1 s, an integer number of samples that divides the record if possible.
+    n_period = int(round(0.1 * rate_hz))
+    if n_period > t.shape[0]:
+        n_period = t.shape[0]
+    df = rate_hz / n_period
+    k = np.arange(max(1, math.ceil(f_low / df)), math.floor(f_high / df) + 1)
+    if k.shape[0] < 2:
+        raise ValueError("the multisine band holds fewer than two lines: widen it or lengthen it")
+    phases = -np.pi * k * (k - 1) / k.shape[0]
+    tp = np.arange(n_period) / rate_hz
+    one = np.sum(np.cos(2 * np.pi * np.outer(k * df, tp) + phases[:, None]), axis=0)
+    one /= np.max(np.abs(one))
+    reps = math.ceil(t.shape[0] / n_period)
+    return np.tile(one, reps)[: t.shape[0]]
+
+
+def check_limits(u: np.ndarray, amplifier: AmplifierParams | None = None) -> None:
+    """Raise ``ValueError`` if ``u`` leaves the amplifier's voltage limits."""
+    amp = amplifier or AmplifierParams()
+    lo, hi = float(np.min(u)), float(np.max(u))
+    if lo < amp.u_min - 1e-9 or hi > amp.u_max + 1e-9:
+        raise ValueError(
+            f"the excitation spans {lo:.4g} to {hi:.4g} V, outside the amplifier limits "
+            f"[{amp.u_min:g}, {amp.u_max:g}] V; lower the amplitude or move the offset"
+        )
+
+
+def write_csv(path: str | Path, t: np.ndarray, u: np.ndarray) -> Path:
+    """Write ``t [s], u [V]`` columns to CSV; return the path."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t [s]", "u [V]"])
+        for a, b in zip(t.tolist(), u.tolist(), strict=True):
+            w.writerow([f"{a:.9g}", f"{b:.9g}"])
+    return path

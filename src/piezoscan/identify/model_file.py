@@ -1,0 +1,278 @@
+"""The model file: one TOML file holding the identified actuator and stage, with units.
+
+Layout (every number SI; the units tables say so and are checked on reading)::
+
+    format = "piezoscan-model"
+    version = 1
+    description = "..."                 # optional
+
+    [actuator]                          # eq (9), displacement form
+    kv = 1.2e-07                        # m/V
+    x0 = 0.0                            # m
+    A = 4.5e-08                         # m/V
+    beta = 0.059                        # V^-1 m^(1-n)
+    gamma = -0.023                      # V^-1 m^(1-n)
+    n = 1.055
+    delta = 2.1e-08                     # m/(V s) printed form, m/V rate form
+    delta_form = "voltage"
+    substeps = 4
+    [actuator.units]  ...
+
+    [stage]                             # eq (41): X'' + a1 X' + a0 X = b0 v + b1 f
+    a0 = 64230000.0
+    a1 = 721.2
+    b0 = 15.234
+    b1 = 1.796
+    [stage.units]  ...
+    [stage.modal]                       # derived, written for people, checked on reading
+    natural_frequency_hz = ...
+    damping_ratio = ...
+    dc_gain_m_per_v = ...
+
+    [[sources]]                         # the data files the model came from
+    file = "loop.csv"  kind = "hysteresis"  columns = [...]  units = [...]  samples = ...
+
+    [fit.actuator]  [fit.stage]         # fit quality: RMSE, std errors, correlations, ...
+
+Reading then writing then reading gives the same model and metadata. A malformed file raises a
+one-line ``ValueError`` naming the key: missing, of the wrong type, unknown, or out of range.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from ..hysteresis import DELTA_FORMS, BoucWenParams
+from ..stage import StageParams
+
+FORMAT = "piezoscan-model"
+VERSION = 1
+ACTUATOR_UNITS = {"kv": "m/V", "x0": "m", "A": "m/V", "beta": "V^-1 m^(1-n)",
+                  "gamma": "V^-1 m^(1-n)", "n": "1", "delta": "m/(V s)"}
+_DELTA_UNIT = {"voltage": "m/(V s)", "rate": "m/V"}
+STAGE_UNITS = {"a0": "1/s^2", "a1": "1/s", "b0": "m/(V s^2)", "b1": "per unit of f"}
+_MODAL = ("natural_frequency_hz", "damping_ratio", "dc_gain_m_per_v")
+_SOURCE_KEYS = {"file": str, "kind": str, "columns": list, "units": list, "samples": int,
+                "sha256": str, "through_actuator": bool}
+_TOP = ("format", "version", "description", "actuator", "stage", "sources", "fit")
+
+
+class _Reader:
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def fail(self, key: str, msg: str) -> ValueError:
+        return ValueError(f"model file {self.name}: {key}: {msg}")
+
+    def table(self, doc: dict, key: str, allowed: tuple[str, ...], where: str) -> dict:
+        if key not in doc:
+            raise self.fail(f"{where}{key}", "missing table")
+        t = doc[key]
+        if not isinstance(t, dict):
+            raise self.fail(f"{where}{key}", f"expected a table, got {type(t).__name__}")
+        for k in t:
+            if k not in allowed:
+                raise self.fail(f"{where}{key}.{k}", f"unknown key (allowed: {', '.join(allowed)})")
+        return t
+
+    def number(self, t: dict, key: str, where: str) -> float:
+        if key not in t:
+            raise self.fail(f"{where}{key}", "missing key")
+        v = t[key]
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.fail(f"{where}{key}", f"expected a number, got {v!r} ({type(v).__name__})")
+        if not math.isfinite(v):
+            raise self.fail(f"{where}{key}", f"must be finite, got {v!r}")
+        return float(v)
+
+    def typed(self, t: dict, key: str, kind: type, where: str, default: Any = None) -> Any:
+        if key not in t:
+            if default is not None:
+                return default
+            raise self.fail(f"{where}{key}", "missing key")
+        v = t[key]
+        if kind is int and (isinstance(v, bool) or not isinstance(v, int)):
+            raise self.fail(f"{where}{key}", f"expected an integer, got {v!r}")
+        if not isinstance(v, kind):
+            raise self.fail(f"{where}{key}", f"expected {kind.__name__}, got {v!r} "
+                            f"({type(v).__name__})")
+        return v
+
+    def units(self, t: dict, expected: dict[str, str], where: str) -> None:
+        if "units" not in t:
+            return
+        u = t["units"]
+        if not isinstance(u, dict):
+            raise self.fail(f"{where}units", f"expected a table, got {type(u).__name__}")
+        for k, v in u.items():
+            if k not in expected:
+                raise self.fail(f"{where}units.{k}", "unknown key")
+            if v != expected[k]:
+                raise self.fail(f"{where}units.{k}", f"unit {v!r} is not the expected "
+                                f"{expected[k]!r} (the file holds SI values)")
+
+    def params(self, build, kwargs: dict, where: str):
+        try:
+            return build(**kwargs)
+        except ValueError as exc:
+            raise ValueError(f"model file {self.name}: {where}{exc}") from None
+
+
+def load_model(path: str | Path) -> tuple[BoucWenParams, StageParams, dict]:
+    """Read a model file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML model file.
+
+    Returns
+    -------
+    actuator : BoucWenParams
+    stage : StageParams
+    metadata : dict
+        ``description``, ``sources`` (list of tables) and ``fit`` (fit quality by part).
+
+    Raises
+    ------
+    ValueError
+        One line naming the key that is missing, mistyped, unknown or out of range.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"model file {str(path)!r} does not exist")
+    try:
+        doc = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"model file {path.name}: not valid TOML: {exc}") from None
+    return parse_model(doc, path.name)
+
+
+def parse_model(doc: dict, name: str = "<model>") -> tuple[BoucWenParams, StageParams, dict]:
+    """Check and convert a model document (the parsed TOML); see :func:`load_model`."""
+    r = _Reader(name)
+    for k in doc:
+        if k not in _TOP:
+            raise r.fail(k, f"unknown key (allowed: {', '.join(_TOP)})")
+    fmt = r.typed(doc, "format", str, "")
+    if fmt != FORMAT:
+        raise r.fail("format", f"expected {FORMAT!r}, got {fmt!r}")
+    ver = r.typed(doc, "version", int, "")
+    if ver != VERSION:
+        raise r.fail("version", f"version {ver} is not supported (this piezoscan reads {VERSION})")
+    a = r.table(doc, "actuator", (*ACTUATOR_UNITS, "delta_form", "substeps", "units"), "")
+    form = r.typed(a, "delta_form", str, "actuator.", default="voltage")
+    if form not in DELTA_FORMS:
+        raise r.fail("actuator.delta_form", f"{form!r} is not one of {', '.join(DELTA_FORMS)}")
+    r.units(a, {**ACTUATOR_UNITS, "delta": _DELTA_UNIT[form]}, "actuator.")
+    akw = {k: r.number(a, k, "actuator.") for k in ACTUATOR_UNITS}
+    akw["delta_form"] = form
+    akw["substeps"] = r.typed(a, "substeps", int, "actuator.", default=4)
+    actuator = r.params(BoucWenParams, akw, "actuator.")
+    s = r.table(doc, "stage", (*STAGE_UNITS, "units", "modal"), "")
+    r.units(s, STAGE_UNITS, "stage.")
+    stage = r.params(StageParams, {k: r.number(s, k, "stage.") for k in STAGE_UNITS}, "stage.")
+    if "modal" in s:
+        m = r.table(s, "modal", _MODAL, "stage.")
+        have = _modal(stage)
+        for k in m:
+            v = r.number(m, k, "stage.modal.")
+            if not math.isclose(v, have[k], rel_tol=1e-6):
+                raise r.fail(f"stage.modal.{k}", f"{v!r} disagrees with a0, a1, b0 "
+                             f"(which give {have[k]!r}); fix or delete it")
+    meta: dict[str, Any] = {}
+    if "description" in doc:
+        meta["description"] = r.typed(doc, "description", str, "")
+    sources = doc.get("sources", [])
+    if not isinstance(sources, list):
+        raise r.fail("sources", "expected an array of tables")
+    checked = []
+    for i, src in enumerate(sources):
+        where = f"sources[{i}]."
+        if not isinstance(src, dict):
+            raise r.fail(f"sources[{i}]", "expected a table")
+        for k in src:
+            if k not in _SOURCE_KEYS:
+                raise r.fail(f"{where}{k}", f"unknown key (allowed: {', '.join(_SOURCE_KEYS)})")
+        r.typed(src, "file", str, where)
+        for k, kind in _SOURCE_KEYS.items():
+            if k in src:
+                r.typed(src, k, kind, where)
+        checked.append(dict(src))
+    meta["sources"] = checked
+    fit = doc.get("fit", {})
+    if not isinstance(fit, dict):
+        raise r.fail("fit", "expected a table")
+    for k, v in fit.items():
+        if k not in ("actuator", "stage"):
+            raise r.fail(f"fit.{k}", "unknown key (allowed: actuator, stage)")
+        if not isinstance(v, dict):
+            raise r.fail(f"fit.{k}", "expected a table")
+    meta["fit"] = {k: dict(v) for k, v in fit.items()}
+    return actuator, stage, meta
+
+
+def _modal(stage: StageParams) -> dict[str, float]:
+    return {"natural_frequency_hz": stage.natural_frequency_hz, "damping_ratio": stage.zeta,
+            "dc_gain_m_per_v": stage.dc_gain}
+
+
+def model_document(
+    actuator: BoucWenParams, stage: StageParams, metadata: dict | None = None
+) -> dict:
+    """The TOML document (a dict) of a model; see :func:`save_model`."""
+    meta = dict(metadata or {})
+    doc: dict[str, Any] = {"format": FORMAT, "version": VERSION}
+    if meta.get("description"):
+        doc["description"] = str(meta["description"])
+    a = {k: float(getattr(actuator, k)) for k in ACTUATOR_UNITS}
+    a["delta_form"] = actuator.delta_form
+    a["substeps"] = int(actuator.substeps)
+    a["units"] = {**ACTUATOR_UNITS, "delta": _DELTA_UNIT[actuator.delta_form]}
+    doc["actuator"] = a
+    s = {k: float(getattr(stage, k)) for k in STAGE_UNITS}
+    s["units"] = dict(STAGE_UNITS)
+    s["modal"] = _modal(stage)
+    doc["stage"] = s
+    if meta.get("sources"):
+        doc["sources"] = [dict(x) for x in meta["sources"]]
+    if meta.get("fit"):
+        doc["fit"] = {k: dict(v) for k, v in meta["fit"].items()}
+    for k in meta:
+        if k not in ("description", "sources", "fit"):
+            raise ValueError(f"metadata key {k!r} is not one of description, sources, fit")
+    return doc
+
+
+def save_model(
+    path: str | Path,
+    actuator: BoucWenParams,
+    stage: StageParams,
+    metadata: dict | None = None,
+) -> Path:
+    """Write a model file; return its path.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output TOML file (its folder must exist).
+    actuator : BoucWenParams
+        Actuator model (eq. 9).
+    stage : StageParams
+        Stage axis model (eq. 41).
+    metadata : dict, optional
+        ``description`` (str), ``sources`` (list of dicts with ``file`` and optionally
+        ``kind``, ``columns``, ``units``, ``samples``, ``sha256``, ``through_actuator``) and
+        ``fit`` (``{"actuator": {...}, "stage": {...}}`` of plain numbers, strings and lists).
+    """
+    path = Path(path)
+    doc = model_document(actuator, stage, metadata)
+    text = tomli_w.dumps(doc)
+    parse_model(tomllib.loads(text), path.name)  # never write a file we cannot read back
+    path.write_text(text)
+    return path

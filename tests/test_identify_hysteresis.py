@@ -1,0 +1,109 @@
+"""Hysteresis fit: recovers eq (9) from noisy simulated loops, honestly reports its precision."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from piezoscan.hysteresis import Actuator, BoucWenParams
+from piezoscan.identify import fit_hysteresis, generate, hysteresis_record
+from piezoscan.identify.hysteresis_fit import PARAM_NAMES
+from piezoscan.metrics import loop_width
+
+FS = 10e3
+NOISE = 2e-9
+TRUE = BoucWenParams()
+
+
+@pytest.fixture(scope="module")
+def sine():
+    return generate("sine", FS, duration=0.3)  # three periods of the Fig. 2 voltage
+
+
+@pytest.fixture(scope="module")
+def fits(sine):
+    _, u = sine
+    return [fit_hysteresis(hysteresis_record(TRUE, u, FS, NOISE, seed), seed=seed)
+            for seed in (1, 2)]
+
+
+def test_recovers_eq9_within_5_percent(fits):
+    for fit in fits:
+        for name in PARAM_NAMES:
+            if name == "x0":
+                assert abs(fit.params.x0) < 5 * fit.std_errors["x0"] + 1e-10
+                continue
+            assert getattr(fit.params, name) == pytest.approx(getattr(TRUE, name), rel=0.05)
+
+
+def test_residual_sits_at_the_noise_floor(fits):
+    for fit in fits:
+        assert fit.rmse == pytest.approx(NOISE, rel=0.2)
+        assert fit.nrmse == pytest.approx(fit.rmse / np.ptp(fit.record.x))
+        # Gaussian noise: the largest of ~6000 samples is about 3.5-4.5 sigma.
+        assert 3.0 * NOISE < fit.max_error < 5.5 * NOISE
+
+
+def test_two_noise_seeds_agree_within_their_standard_errors(fits):
+    a, b = fits
+    for name in PARAM_NAMES:
+        diff = getattr(a.params, name) - getattr(b.params, name)
+        sigma = np.hypot(a.std_errors[name], b.std_errors[name])
+        assert abs(diff) < 4.0 * sigma, name
+
+
+def test_truth_lies_within_a_few_standard_errors(fits):
+    for fit in fits:
+        for name in PARAM_NAMES:
+            err = getattr(fit.params, name) - getattr(TRUE, name)
+            assert abs(err) < 4.0 * fit.std_errors[name], name
+
+
+def test_loop_width_matches_the_noiseless_true_loop(fits, sine):
+    _, u = sine
+    x_true = Actuator(TRUE, 1 / FS).simulate(u)
+    m = int(FS / 10)
+    expected = loop_width(u[-m:], x_true[-m:])
+    assert expected == pytest.approx(0.116, abs=0.002)  # MATH.md: 11.6 % of the span
+    for fit in fits:
+        assert fit.loop_width_fitted == pytest.approx(expected, abs=0.001)
+        assert fit.loop_width_measured == pytest.approx(expected, abs=0.003)
+
+
+def test_beta_gamma_n_are_reported_correlated_in_si_not_hidden(fits):
+    fit = fits[0]
+    flagged = {p.split(":")[0] for p in fit.poorly_determined}
+    assert flagged == {"beta", "gamma", "n"}
+    i, j = PARAM_NAMES.index("beta"), PARAM_NAMES.index("n")
+    assert abs(fit.correlation[i, j]) > 0.95
+    # The scaled fit variables are well conditioned: no pair beyond 0.95.
+    off = fit.correlation_fit - np.eye(7)
+    assert np.max(np.abs(off)) < 0.95
+    np.testing.assert_allclose(fit.correlation, fit.correlation.T, atol=1e-12)
+
+
+def test_same_seed_gives_the_same_fit(sine):
+    _, u = sine
+    rec = hysteresis_record(TRUE, u, FS, NOISE, 5)
+    a = fit_hysteresis(rec, seed=3, global_budget=2)
+    b = fit_hysteresis(rec, seed=3, global_budget=2)
+    assert a.values == b.values
+
+
+def test_rate_form_delta_is_recovered(sine):
+    _, u = sine
+    true = BoucWenParams(delta_form="rate", delta=5e-9)
+    fit = fit_hysteresis(hysteresis_record(true, u, FS, NOISE, 3), delta_form="rate", seed=3,
+                         global_budget=5)
+    assert fit.params.delta_form == "rate"
+    for name in PARAM_NAMES:
+        if name != "x0":
+            assert getattr(fit.params, name) == pytest.approx(getattr(true, name), rel=0.05)
+
+
+def test_an_absent_asymmetry_is_flagged_as_undetermined(sine):
+    _, u = sine
+    true = BoucWenParams(delta=0.0)
+    fit = fit_hysteresis(hysteresis_record(true, u, FS, NOISE, 4), seed=4, global_budget=5)
+    assert abs(fit.params.delta) < 4 * fit.std_errors["delta"]
+    assert any(p.startswith("delta: relative std error") for p in fit.poorly_determined)
