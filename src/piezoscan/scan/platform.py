@@ -1,0 +1,351 @@
+"""The two-axis platform: two single-axis loops and an optional cross-coupling of their drives.
+
+Each axis (X, Y) has its own shaper, reference model, controller, linearizer, amplifier,
+actuator, stage and sensor, exactly as one axis of :mod:`piezoscan.loop`. The compiled kernel
+:func:`run_two_axis_kernel` steps both axes sample by sample with the same block kernels as
+:func:`piezoscan.loop.run_kernel` (:func:`~piezoscan.loop.controller_chain_step`,
+:func:`~piezoscan.hysteresis.bouc_wen_step`, :func:`~piezoscan.stage.second_order_step`,
+:func:`~piezoscan.stage.sensor_step`); no block's formula is written again here.
+
+Cross-coupling
+--------------
+The paper controls X and Y as independent axes. A real flexure leaks a little of one actuator's
+push into the other axis. This is modelled as a coupled 4-state stage with a coupling in the
+input matrix::
+
+    X'' + a1x X' + a0x X = b0x (v_x + c_xy v_y) + b1x f_x
+    Y'' + a1y Y' + a0y Y = b0y (v_y + c_yx v_x) + b1y f_y
+
+where v = u_a + h / kv is each actuator's displacement in volts (MATH.md section 3). With
+``coupling = (0, 0)`` each axis is exactly the single-axis loop (bit for bit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numba import njit
+
+from ..control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2
+from ..hysteresis import P_KV, actuator_displacement, bouc_wen_step
+from ..loop import _COL, N_OUT, LoopConfig, LoopResult, _ChainArrays, controller_chain_step
+from ..stage import second_order_step, sensor_step
+from ..validation import check_range
+
+MAX_COUPLING = 0.5
+"""Largest accepted magnitude of a cross-coupling coefficient."""
+
+
+def _default_y(x: LoopConfig) -> LoopConfig:
+    """The X configuration with the next sensor seed (each axis has its own noise)."""
+    return replace(x, sensor=replace(x.sensor, seed=x.sensor.seed + 1))
+
+
+@dataclass(frozen=True)
+class TwoAxisConfig:
+    """Configuration of the two-axis platform.
+
+    Parameters
+    ----------
+    x : LoopConfig
+        The X (fast) axis loop (default: the paper's X axis, :class:`~piezoscan.loop.LoopConfig`).
+    y : LoopConfig or None
+        The Y (slow) axis loop. ``None`` (default) means the X configuration with the sensor
+        seed plus one, so the two sensors draw different noise.
+    coupling : tuple of float
+        (c_xy, c_yx): the stage input of X gets c_xy times Y's actuator drive, and the reverse
+        (dimensionless, each in [-0.5, 0.5]; default (0, 0), the paper's independent axes;
+        1-3 % is typical of a monolithic flexure stage).
+
+    Raises
+    ------
+    ValueError
+        If a coupling coefficient is out of range, or the two sensors have the same seed while
+        both are noisy (their noise would be identical).
+    """
+
+    x: LoopConfig = field(default_factory=LoopConfig)
+    y: LoopConfig | None = None
+    coupling: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if len(self.coupling) != 2:
+            raise ValueError(f"coupling = {self.coupling!r} must be (c_xy, c_yx)")
+        for name, c in zip(("c_xy", "c_yx"), self.coupling, strict=True):
+            check_range(f"coupling {name}", c, -MAX_COUPLING, MAX_COUPLING)
+        sx, sy = self.x.sensor, self.y_config.sensor
+        if sx.seed == sy.seed and sx.noise_rms > 0.0 and sy.noise_rms > 0.0:
+            raise ValueError(
+                f"sensor seed = {sx.seed} is the same on X and Y: give each axis its own seed"
+            )
+
+    @property
+    def y_config(self) -> LoopConfig:
+        """The Y axis loop, resolved (see ``y``)."""
+        return self.y if self.y is not None else _default_y(self.x)
+
+    @property
+    def axes(self) -> tuple[LoopConfig, LoopConfig]:
+        """(X, Y) loop configurations."""
+        return self.x, self.y_config
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """Common control rate, Hz (both axes must share it)."""
+        return self.x.sample_rate_hz
+
+    def coupling_matrix(self) -> np.ndarray:
+        """Input coupling matrix [[1, c_xy], [c_yx, 1]] from drives (v_x, v_y) to stage inputs."""
+        cxy, cyx = self.coupling
+        return np.array([[1.0, float(cxy)], [float(cyx), 1.0]])
+
+    def to_statespace(self):
+        """The coupled 4-state stage as a ``control.StateSpace``.
+
+        States (x, x', y, y'), inputs (v_x, v_y, f_x, f_y), outputs (x, y), SI.
+        """
+        import control
+
+        sx, sy = self.x.stage, self.y_config.stage
+        Ax, Bx, _, _ = sx.matrices()
+        Ay, By, _, _ = sy.matrices()
+        A = np.zeros((4, 4))
+        A[:2, :2] = Ax
+        A[2:, 2:] = Ay
+        cxy, cyx = self.coupling
+        B = np.zeros((4, 4))
+        B[1, 0], B[1, 1], B[1, 2] = sx.b0, sx.b0 * cxy, sx.b1
+        B[3, 0], B[3, 1], B[3, 3] = sy.b0 * cyx, sy.b0, sy.b1
+        C = np.zeros((2, 4))
+        C[0, 0] = C[1, 2] = 1.0
+        return control.ss(A, B, C, np.zeros((2, 4)), inputs=["v_x", "v_y", "f_x", "f_y"],
+                          outputs=["x", "y"], states=["x", "xdot", "y", "ydot"])
+
+
+@njit(cache=True)
+def _axis_controller(ax, xd, ymeas, dt):
+    (taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
+     _p_act, _s_act, _Ad, _Bd, _s_stage, _sens_p, _s_sens) = ax
+    return controller_chain_step(
+        taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
+        xd, ymeas, dt,
+    )
+
+
+@njit(cache=True)
+def _write(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
+    # Same columns as piezoscan.loop.run_kernel.
+    out[k, 0] = r
+    out[k, 1] = xm
+    out[k, 2] = x
+    out[k, 3] = y
+    out[k, 4] = u
+    out[k, 5] = u_a
+    out[k, 6] = h
+    out[k, 7] = s_obs[0]
+    if mode == 2:
+        out[k, 8] = cs[S_PHI0]
+        out[k, 9] = cs[S_PHI1]
+        out[k, 10] = cs[S_PHI2]
+        out[k, 11] = cs[S_EHAT]
+    out[k, 12] = 1.0 if sat else 0.0
+
+
+@njit(cache=True)
+def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy, cyx,
+                        out_x, out_y):
+    """Run both axes over a record; fills ``out_x``, ``out_y`` (n x N_OUT). States end updated.
+
+    ``ax`` and ``ay`` are the per-axis tuples of :meth:`TwoAxisRunner.axis_tuple` (parameter and
+    state arrays, updated in place), ``cxy``, ``cyx`` the drive coupling coefficients. Per
+    sample: both sensors, both controller chains, both actuators, then the coupled stage.
+    """
+    p_act_x, s_act_x, Ad_x, Bd_x, s_stage_x, sens_px, s_sens_x = ax[13:20]
+    p_act_y, s_act_y, Ad_y, Bd_y, s_stage_y, sens_py, s_sens_y = ay[13:20]
+    mode_x, cs_x, s_obs_x = ax[6], ax[8], ax[11]
+    mode_y, cs_y, s_obs_y = ay[6], ay[8], ay[11]
+    for k in range(xd_x.shape[0]):
+        x = s_stage_x[0]
+        y = s_stage_y[0]
+        ym_x = sensor_step(sens_px, s_sens_x, x, noise_x[k])
+        ym_y = sensor_step(sens_py, s_sens_y, y, noise_y[k])
+        r_x, xm_x, u_x, ua_x, sat_x = _axis_controller(ax, xd_x[k], ym_x, dt)
+        r_y, xm_y, u_y, ua_y, sat_y = _axis_controller(ay, xd_y[k], ym_y, dt)
+        h_x = bouc_wen_step(p_act_x, s_act_x, ua_x, dt)
+        h_y = bouc_wen_step(p_act_y, s_act_y, ua_y, dt)
+        v_x = actuator_displacement(p_act_x, ua_x, h_x) / p_act_x[P_KV]
+        v_y = actuator_displacement(p_act_y, ua_y, h_y) / p_act_y[P_KV]
+        vin_x = v_x
+        vin_y = v_y
+        if cxy != 0.0:
+            vin_x = v_x + cxy * v_y
+        if cyx != 0.0:
+            vin_y = v_y + cyx * v_x
+        second_order_step(Ad_x, Bd_x, s_stage_x, vin_x, f_x[k])
+        second_order_step(Ad_y, Bd_y, s_stage_y, vin_y, f_y[k])
+        _write(out_x, k, r_x, xm_x, x, ym_x, u_x, ua_x, h_x, s_obs_x, mode_x, cs_x, sat_x)
+        _write(out_y, k, r_y, xm_y, y, ym_y, u_y, ua_y, h_y, s_obs_y, mode_y, cs_y, sat_y)
+
+
+class _AxisState(_ChainArrays):
+    """Every parameter and state array of one axis (controller side and plant)."""
+
+    def __init__(self, config: LoopConfig) -> None:
+        super().__init__(config)
+        self.p_act = config.actuator.as_array()
+        self.s_act = np.zeros(2)
+        self.Ad, self.Bd = config.stage.discretize(self.dt)
+        self.s_stage = np.zeros(2)
+        self.sens_p = config.sensor.as_array(self.dt)
+        self.s_sens = np.zeros(2)
+        self.rng = np.random.default_rng(config.sensor.seed)
+
+    def noise(self, n: int) -> np.ndarray:
+        """The next ``n`` noise samples (the same stream as ``SensorParams.noise``), m."""
+        return self.rng.standard_normal(n) * self.config.sensor.noise_rms
+
+    def as_tuple(self) -> tuple:
+        return (
+            self.taps, self.shaper_buf, float(self.r_scale), self.Adm, self.Bdm, self.s_ref,
+            int(self.mode), self.cp, self.cs, bool(self.lin_on), self.p_obs, self.s_obs,
+            self.amp_p, self.p_act, self.s_act, self.Ad, self.Bd, self.s_stage, self.sens_p,
+            self.s_sens,
+        )
+
+
+class TwoAxisRunner:
+    """Stateful two-axis simulation: call :meth:`run` on consecutive blocks of a record.
+
+    The states (shaper buffers, reference models, controllers, observers, actuators, stages,
+    sensors and their noise generators) are carried from one block to the next, so a record run
+    in blocks equals the same record run at once, bit for bit.
+
+    Parameters
+    ----------
+    config : TwoAxisConfig
+        The platform.
+    """
+
+    def __init__(self, config: TwoAxisConfig | None = None) -> None:
+        self.config = config or TwoAxisConfig()
+        cx, cy = self.config.axes
+        if cx.sample_rate_hz != cy.sample_rate_hz:
+            raise ValueError(
+                f"sample_rate_hz of Y ({cy.sample_rate_hz:g}) must equal that of X "
+                f"({cx.sample_rate_hz:g})"
+            )
+        self.dt = cx.sample_time
+        self.axes = (_AxisState(cx), _AxisState(cy))
+        self.samples_done = 0
+
+    def run(
+        self,
+        xd_x: np.ndarray,
+        xd_y: np.ndarray,
+        f_x: np.ndarray | None = None,
+        f_y: np.ndarray | None = None,
+        out: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Simulate the next block of desired positions (m) of X and Y.
+
+        Parameters
+        ----------
+        xd_x, xd_y : ndarray
+            Desired displacements of the block, m (1-D, same length, finite).
+        f_x, f_y : ndarray, optional
+            Disturbances of the block (default zero).
+        out : tuple of ndarray, optional
+            Output arrays (n x N_OUT each) to fill, to avoid allocating for every block.
+
+        Returns
+        -------
+        tuple of ndarray
+            Per-axis signal arrays (n x N_OUT), columns as in :mod:`piezoscan.loop`
+            (``piezoscan.loop._COL``).
+        """
+        xd_x = np.ascontiguousarray(xd_x, dtype=float)
+        xd_y = np.ascontiguousarray(xd_y, dtype=float)
+        if xd_x.ndim != 1 or xd_x.shape != xd_y.shape:
+            raise ValueError(
+                f"xd_x and xd_y must be 1-D of equal length, got {xd_x.shape} and {xd_y.shape}"
+            )
+        if not (np.all(np.isfinite(xd_x)) and np.all(np.isfinite(xd_y))):
+            raise ValueError("desired positions contain NaN or infinite values")
+        n = xd_x.shape[0]
+        fx = np.zeros(n) if f_x is None else np.ascontiguousarray(f_x, dtype=float)
+        fy = np.zeros(n) if f_y is None else np.ascontiguousarray(f_y, dtype=float)
+        if fx.shape != xd_x.shape or fy.shape != xd_x.shape:
+            raise ValueError("disturbances must have the shape of the desired positions")
+        if out is None or out[0].shape[0] < n:
+            out = (np.zeros((n, N_OUT)), np.zeros((n, N_OUT)))
+        ox, oy = out[0][:n], out[1][:n]
+        ax, ay = self.axes
+        cxy, cyx = self.config.coupling
+        run_two_axis_kernel(
+            xd_x, xd_y, fx, fy, ax.noise(n), ay.noise(n), self.dt, ax.as_tuple(), ay.as_tuple(),
+            float(cxy), float(cyx), ox, oy,
+        )
+        self.samples_done += n
+        return ox, oy
+
+
+def _result(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> LoopResult:
+    t = np.arange(x_d.shape[0]) * config.sample_time
+    cols = {name: out[:, i].copy() for name, i in _COL.items()}
+    return LoopResult(t=t, x_d=x_d.copy(), config=config, **cols)
+
+
+def simulate_two_axis(
+    config: TwoAxisConfig,
+    xd_x: np.ndarray,
+    xd_y: np.ndarray,
+    chunk_samples: int | None = None,
+) -> tuple[LoopResult, LoopResult]:
+    """Simulate the two-axis platform following desired displacements of X and Y (m).
+
+    Parameters
+    ----------
+    config : TwoAxisConfig
+        The platform.
+    xd_x, xd_y : ndarray
+        Desired displacements at the control rate, m (1-D, equal length, at least 2 samples).
+    chunk_samples : int, optional
+        Run the record in blocks of this many samples (same result as one block).
+
+    Returns
+    -------
+    tuple of LoopResult
+        The X and Y signals, as :func:`piezoscan.loop.simulate` gives them for one axis.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> xd = np.full(1000, 1e-6)
+    >>> rx, ry = simulate_two_axis(TwoAxisConfig(), xd, 0.5 * xd)
+    """
+    xd_x = np.ascontiguousarray(xd_x, dtype=float)
+    xd_y = np.ascontiguousarray(xd_y, dtype=float)
+    if xd_x.ndim != 1 or xd_x.shape[0] < 2:
+        raise ValueError(f"xd_x must be a 1-D array of at least 2 samples, got shape {xd_x.shape}")
+    n = xd_x.shape[0]
+    runner = TwoAxisRunner(config)
+    out_x = np.zeros((n, N_OUT))
+    out_y = np.zeros((n, N_OUT))
+    step = n if chunk_samples is None else int(chunk_samples)
+    if step < 1:
+        raise ValueError(f"chunk_samples = {chunk_samples!r} must be >= 1")
+    for i in range(0, n, step):
+        j = min(n, i + step)
+        runner.run(xd_x[i:j], xd_y[i:j], out=(out_x[i:j], out_y[i:j]))
+    cx, cy = config.axes
+    return _result(cx, xd_x, out_x), _result(cy, xd_y, out_y)
+
+
+__all__ = [
+    "TwoAxisConfig",
+    "TwoAxisRunner",
+    "simulate_two_axis",
+    "run_two_axis_kernel",
+    "MAX_COUPLING",
+]

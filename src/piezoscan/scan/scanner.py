@@ -1,0 +1,376 @@
+"""Simulating a scan: the two-axis platform follows a scan trajectory and forms images.
+
+The record is simulated in blocks of lines (states carried, so the result does not depend on
+the block size) and each block is turned into pixels at once, so a 256-line scan never holds
+its 1.3 million samples per signal unless asked to (``keep_signals``).
+
+Pixel clock
+-----------
+Both controllers follow the reference-model output x_m, which lags the desired position by the
+shaper's mean delay plus the reference model's ramp lag (a1 / a0 of eq. 42) plus half a sample
+(the zero-order hold); on the straight parts of the scan x_m(t) = x_d(t - D) exactly. The
+instrument knows D, so by default (``pixel_delay="auto"``) it files the reading of time t under
+the pixel of x_d(t - D): the deliberate delay of the design does not skew the image, and what
+the image shows is the controllers' tracking error. ``pixel_delay=0`` files at x_d(t).
+
+Default rig for scans
+---------------------
+:func:`scan_loop_config` gives each axis: the RMRAC starting from the paper's adapted gains
+(eq. 44, :data:`~piezoscan.control.PAPER_GAINS`) - the zero-gain start of Fig. 14 adapts for
+~0.3 s, which would spoil the first lines - plus a settling pre-scan (``settle_lines`` of
+:class:`ScanParams`); the open loop's gain set to the static inverse of the nominal stage
+(:func:`~piezoscan.loop.open_loop_gain`); and an observer whose hysteresis gain A is 5 % below
+the true actuator's (``observer_error``): a real identification is never exact, and with a
+perfect observer the open loop would be an exact inverse. 5 % keeps the residual within the
+RMRAC's robust bound (ks = 0.3 V; about 0.2 V of residual hysteresis at a 10 um scan).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..control import PAPER_GAINS, FeedforwardParams
+from ..loop import _COL, N_OUT, LoopConfig, open_loop_gain
+from ..validation import check_choice, check_int_range, check_range
+from .imaging import HeightMap, ImageAccumulator, grating
+from .platform import TwoAxisConfig, TwoAxisRunner
+from .trajectories import ScanParams
+
+NM = 1e-9
+UM = 1e-6
+CONTROLLERS = ("rmrac", "pid", "open")
+
+
+def scan_loop_config(
+    controller: str = "rmrac",
+    base: LoopConfig | None = None,
+    observer_error: float = 0.05,
+    initial_gains: tuple[float, float, float] | None = PAPER_GAINS,
+) -> LoopConfig:
+    """One axis configured for scanning (see the module notes).
+
+    Parameters
+    ----------
+    controller : {"rmrac", "pid", "open"}
+        Feedback law.
+    base : LoopConfig, optional
+        Starting configuration (default: the paper's X axis).
+    observer_error : float
+        Relative error of the observer's hysteresis gain A, in [0, 0.5) (default 0.05: the
+        observer's A is 5 % low). Ignored when ``base`` already sets an observer.
+    initial_gains : tuple of float or None
+        RMRAC gains at the start (default eq. 44); ``None`` keeps those of ``base``.
+    """
+    check_choice("controller", controller, CONTROLLERS)
+    err = check_range("observer_error", observer_error, 0.0, 0.5, high_open=True)
+    base = base or LoopConfig()
+    rmrac = base.rmrac if initial_gains is None else replace(
+        base.rmrac, initial_gains=tuple(float(g) for g in initial_gains))
+    observer = base.observer
+    if observer is None and err > 0.0:
+        observer = base.actuator.scaled(A=1.0 - err)
+    cfg = replace(base, controller=controller, rmrac=rmrac, observer=observer)
+    return replace(cfg, feedforward=FeedforwardParams(gain=open_loop_gain(cfg)))
+
+
+def scan_platform(
+    controller: str = "rmrac",
+    coupling: tuple[float, float] = (0.0, 0.0),
+    observer_error: float = 0.05,
+    x: LoopConfig | None = None,
+    y: LoopConfig | None = None,
+) -> TwoAxisConfig:
+    """The two-axis platform configured for scanning: both axes by :func:`scan_loop_config`.
+
+    ``x`` and ``y`` are base configurations of each axis (default the paper's X axis; Y gets
+    the X sensor seed plus one when not given).
+    """
+    bx = x or LoopConfig()
+    by = y if y is not None else replace(bx, sensor=replace(bx.sensor, seed=bx.sensor.seed + 1))
+    return TwoAxisConfig(
+        x=scan_loop_config(controller, bx, observer_error),
+        y=scan_loop_config(controller, by, observer_error),
+        coupling=coupling,
+    )
+
+
+def reference_delay(config: LoopConfig) -> float:
+    """Lag D (s) of the reference x_m behind the desired position on a ramp.
+
+    The shaper's mean delay (its taps' first moment), the reference model's ramp lag a1 / a0
+    and half a sample for the zero-order hold.
+    """
+    taps = config.shaper_taps()
+    dt = config.sample_time
+    shaper = float(np.sum(np.arange(taps.shape[0]) * taps) / np.sum(taps)) * dt
+    ref = config.rmrac.reference
+    return shaper + ref.a1 / ref.a0 + 0.5 * dt
+
+
+def stage_center(config: LoopConfig) -> float:
+    """Half of the axis's static stroke, m: the default scan centre of a unipolar actuator."""
+    amp = config.amplifier
+    return 0.5 * (amp.u_min + amp.u_max) * config.stage.dc_gain
+
+
+def check_scan_voltage(
+    platform: TwoAxisConfig, xd_x: np.ndarray, xd_y: np.ndarray
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Raise ``ValueError`` if the amplifiers cannot give the voltages a scan needs.
+
+    The static voltage of each axis is its position over the stage DC gain (undoing the drive
+    coupling), widened on both sides by the hysteresis the linearizer may have to cancel,
+    h_bound / kv of the observer (or of the actuator when linearisation is off).
+
+    Returns
+    -------
+    tuple
+        The (low, high) voltage each axis needs, V.
+    """
+    cx, cy = platform.axes
+    vx = xd_x / cx.stage.dc_gain
+    vy = xd_y / cy.stage.dc_gain
+    cinv = np.linalg.inv(platform.coupling_matrix())
+    drive = cinv @ np.vstack([vx, vy])
+    needs = []
+    for name, cfg, v in (("X", cx, drive[0]), ("Y", cy, drive[1])):
+        bw = cfg.observer_params if cfg.linearize else cfg.actuator
+        margin = bw.h_bound / bw.kv
+        lo, hi = float(v.min()) - margin, float(v.max()) + margin
+        amp = cfg.amplifier
+        if lo < amp.u_min or hi > amp.u_max:
+            raise ValueError(
+                f"the scan needs {lo:.1f} to {hi:.1f} V on {name} (position "
+                f"{v.min() * cfg.stage.dc_gain / UM:.2f}-{v.max() * cfg.stage.dc_gain / UM:.2f} "
+                f"um at {cfg.stage.dc_gain / UM:.4f} um/V, hysteresis margin {margin:.1f} V) but "
+                f"the amplifier gives {amp.u_min:g} to {amp.u_max:g} V: reduce size_um or move "
+                "center_um"
+            )
+        needs.append((lo, hi))
+    return needs[0], needs[1]
+
+
+@dataclass
+class ScanResult:
+    """Images and error maps of a scan (SI: m).
+
+    Attributes
+    ----------
+    scan : ScanParams
+        The scan.
+    platform : TwoAxisConfig
+        The platform that ran it.
+    pixels : int
+        Pixels per line.
+    center : tuple of float
+        Scan centre, m.
+    pixel_delay : tuple of float
+        Pixel clock delay of X and Y, s.
+    images, ideal : dict of str to ndarray
+        Measured and ideal height images per direction ("trace", "retrace"), m, shape
+        (rows, cols), row 0 at the lowest y; NaN where no reading landed.
+    error_x, error_y, error_rms, error_max : dict of str to ndarray
+        Position error maps per direction, m: mean X and Y error, RMS and maximum of the
+        error magnitude, each over the readings of the pixel.
+    counts : dict of str to ndarray
+        Readings per pixel.
+    error_max_xy, error_rms_xy : tuple of float
+        Maximum and RMS position error of X and Y over every acquired reading, m.
+    saturated_samples : tuple of int
+        Samples at which the X and Y amplifiers saturated.
+    n_samples : int
+        Samples simulated (both axes).
+    signals : dict of str to ndarray or None
+        With ``keep_signals``: ``t``, ``xd_x``, ``xd_y`` (desired), ``x``, ``y`` (true),
+        ``ym_x``, ``ym_y`` (measured), ``ua_x``, ``ua_y`` (applied voltages).
+    """
+
+    scan: ScanParams
+    platform: TwoAxisConfig
+    pixels: int
+    center: tuple[float, float]
+    pixel_delay: tuple[float, float]
+    images: dict[str, np.ndarray]
+    ideal: dict[str, np.ndarray]
+    error_x: dict[str, np.ndarray]
+    error_y: dict[str, np.ndarray]
+    error_rms: dict[str, np.ndarray]
+    error_max: dict[str, np.ndarray]
+    counts: dict[str, np.ndarray]
+    error_max_xy: tuple[float, float]
+    error_rms_xy: tuple[float, float]
+    saturated_samples: tuple[int, int]
+    n_samples: int
+    signals: dict[str, np.ndarray] | None = field(default=None, repr=False)
+
+    @property
+    def pixel_size(self) -> tuple[float, float]:
+        """(x, y) size of a pixel, m."""
+        rows, cols = self.scan.image_shape(self.pixels)
+        return self.scan.size / cols, self.scan.size / rows
+
+    @property
+    def directions(self) -> tuple[str, ...]:
+        """Names of the images."""
+        return tuple(self.images)
+
+    @property
+    def controller(self) -> str:
+        """Controller of the X axis."""
+        return self.platform.x.controller
+
+
+def simulate_scan(
+    platform: TwoAxisConfig | None = None,
+    scan: ScanParams | None = None,
+    sample: HeightMap | None = None,
+    pixels: int = 256,
+    pixel_delay: str | float = "auto",
+    chunk_lines: int = 4,
+    keep_signals: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> ScanResult:
+    """Scan a sample with the two-axis platform and form the images.
+
+    Parameters
+    ----------
+    platform : TwoAxisConfig, optional
+        The platform (default :func:`scan_platform`: RMRAC on both axes).
+    scan : ScanParams, optional
+        The scan (default 10 um, 256 lines at 10 lines/s, stepped raster).
+    sample : HeightMap, optional
+        The sample (default :func:`~piezoscan.scan.imaging.grating` of the scan size:
+        square pits of 100 nm on a 3 um pitch).
+    pixels : int
+        Pixels per line (2-4096; default 256).
+    pixel_delay : "auto" or float
+        Delay of the pixel clock behind the desired trajectory, s (``"auto"``: the reference
+        lag of each axis, :func:`reference_delay`).
+    chunk_lines : int
+        Lines simulated per block (>= 1; the result does not depend on it).
+    keep_signals : bool
+        Keep every sample of the main signals in ``result.signals``.
+    progress : callable, optional
+        Called as ``progress(samples_done, samples_total)`` after each block.
+
+    Returns
+    -------
+    ScanResult
+
+    Raises
+    ------
+    ValueError
+        If the amplifiers cannot give the scan's voltages (:func:`check_scan_voltage`), or a
+        parameter is out of range.
+    """
+    platform = platform or scan_platform()
+    scan = scan or ScanParams()
+    pixels = check_int_range("pixels", pixels, 2, 4096)
+    chunk_lines = check_int_range("chunk_lines", chunk_lines, 1, 1_000_000)
+    cx, cy = platform.axes
+    if isinstance(pixel_delay, str):
+        check_choice("pixel_delay", pixel_delay, ("auto",))
+        delays = (reference_delay(cx), reference_delay(cy))
+    else:
+        d = check_range("pixel_delay", pixel_delay, 0.0, 1.0)
+        delays = (d, d)
+    if sample is None:
+        sample = grating(scan.size_um)
+    center = scan.center((stage_center(cx), stage_center(cy)))
+    fs = platform.sample_rate_hz
+    dt = 1.0 / fs
+    tail = max(delays) + 2e-3
+    n = int(math.ceil((scan.scan_start + scan.scan_duration + tail) * fs))
+    t_all = np.arange(n) * dt
+    xd_x, xd_y = scan.desired(t_all, center)
+    moving = t_all >= scan.approach_s  # the approach starts from rest at 0 V
+    check_scan_voltage(platform, xd_x[moving], xd_y[moving])
+
+    rows, cols = scan.image_shape(pixels)
+    names = scan.directions
+    acc = ImageAccumulator(len(names), rows, cols)
+    runner = TwoAxisRunner(platform)
+    block = max(1, int(round(chunk_lines * fs / scan.rate_lines_per_s)))
+    buf = (np.zeros((block, N_OUT)), np.zeros((block, N_OUT)))
+    ix, imeas, iua, isat = _COL["x"], _COL["y"], _COL["u_a"], _COL["saturated"]
+    emax = [0.0, 0.0]
+    esq = [0.0, 0.0]
+    n_acq = 0
+    sat = [0, 0]
+    keep = None
+    if keep_signals:
+        keep = {name: np.empty(n) for name in ("x", "y", "ym_x", "ym_y", "ua_x", "ua_y")}
+    for i in range(0, n, block):
+        j = min(n, i + block)
+        ox, oy = runner.run(xd_x[i:j], xd_y[i:j], out=buf)
+        t = t_all[i:j]
+        x_true = ox[:, ix] - center[0]
+        y_true = oy[:, ix] - center[1]
+        xr, _ = scan.relative(t - delays[0])
+        _, yr = scan.relative(t - delays[1])
+        image, row, col = scan.pixel_index(t - delays[0], xr, yr, pixels)
+        acq = image >= 0
+        ex = x_true - xr
+        ey = y_true - yr
+        if np.any(acq):
+            height = sample.sample(x_true[acq], y_true[acq])
+            ideal = sample.sample(xr[acq], yr[acq])
+            acc.add(image[acq], row[acq], col[acq], height, ideal, ex[acq], ey[acq])
+            emax[0] = max(emax[0], float(np.max(np.abs(ex[acq]))))
+            emax[1] = max(emax[1], float(np.max(np.abs(ey[acq]))))
+            esq[0] += float(np.sum(ex[acq] ** 2))
+            esq[1] += float(np.sum(ey[acq] ** 2))
+            n_acq += int(np.count_nonzero(acq))
+        sat[0] += int(np.count_nonzero(ox[:, isat]))
+        sat[1] += int(np.count_nonzero(oy[:, isat]))
+        if keep is not None:
+            keep["x"][i:j] = ox[:, ix]
+            keep["y"][i:j] = oy[:, ix]
+            keep["ym_x"][i:j] = ox[:, imeas]
+            keep["ym_y"][i:j] = oy[:, imeas]
+            keep["ua_x"][i:j] = ox[:, iua]
+            keep["ua_y"][i:j] = oy[:, iua]
+        if progress is not None:
+            progress(j, n)
+    if keep is not None:
+        keep.update(t=t_all, xd_x=xd_x, xd_y=xd_y)
+
+    def split(arr: np.ndarray) -> dict[str, np.ndarray]:
+        return {name: arr[k] for k, name in enumerate(names)}
+
+    rms = tuple(math.sqrt(s / n_acq) if n_acq else math.nan for s in esq)
+    return ScanResult(
+        scan=scan,
+        platform=platform,
+        pixels=pixels,
+        center=center,
+        pixel_delay=delays,
+        images=split(acc.mean("height")),
+        ideal=split(acc.mean("ideal")),
+        error_x=split(acc.mean("ex")),
+        error_y=split(acc.mean("ey")),
+        error_rms=split(acc.rms_error()),
+        error_max=split(acc.max_error()),
+        counts=split(acc.counts()),
+        error_max_xy=(emax[0], emax[1]),
+        error_rms_xy=(rms[0], rms[1]),
+        saturated_samples=(sat[0], sat[1]),
+        n_samples=n,
+        signals=keep,
+    )
+
+
+__all__ = [
+    "CONTROLLERS",
+    "ScanResult",
+    "check_scan_voltage",
+    "reference_delay",
+    "scan_loop_config",
+    "scan_platform",
+    "simulate_scan",
+    "stage_center",
+]
