@@ -15,6 +15,10 @@ from . import __version__
 COMMANDS = {
     "reproduce": ("piezoscan.cli_reproduce", "run the paper's experiments and print Table I"),
     "simulate": ("piezoscan.cli_simulate", "run a scenario file (TOML) and write results"),
+    "excite": ("piezoscan.cli_excite", "write an excitation signal (CSV) to play on the rig"),
+    "identify": ("piezoscan.cli_identify",
+                 "fit actuator or stage to measured data, write a model file"),
+    "scan": ("piezoscan.cli_scan", "raster-scan a sample with the two-axis platform"),
 }
 """Command name -> (module, one-line help)."""
 
