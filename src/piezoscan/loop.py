@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .control import MODES, controller_step, report_saturation
+from .control import MODES, RMRAC_MODE, controller_step, report_saturation
 from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
@@ -193,20 +193,26 @@ def run_kernel(
             amp_p, x_d[k], y, dt,
         )
         h = plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
-        out[k, 0] = r
-        out[k, 1] = xm
-        out[k, 2] = x
-        out[k, 3] = y
-        out[k, 4] = u
-        out[k, 5] = u_a
-        out[k, 6] = h
-        out[k, 7] = s_obs[0]
-        if mode == 2:
-            out[k, 8] = cs[S_PHI0]
-            out[k, 9] = cs[S_PHI1]
-            out[k, 10] = cs[S_PHI2]
-            out[k, 11] = cs[S_EHAT]
-        out[k, 12] = 1.0 if sat else 0.0
+        record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat)
+
+
+@njit(cache=True)
+def record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
+    """Write sample ``k`` of a run into row ``k`` of ``out`` (columns of SIGNALS[2:])."""
+    out[k, 0] = r
+    out[k, 1] = xm
+    out[k, 2] = x
+    out[k, 3] = y
+    out[k, 4] = u
+    out[k, 5] = u_a
+    out[k, 6] = h
+    out[k, 7] = s_obs[0]
+    if mode == RMRAC_MODE:
+        out[k, 8] = cs[S_PHI0]
+        out[k, 9] = cs[S_PHI1]
+        out[k, 10] = cs[S_PHI2]
+        out[k, 11] = cs[S_EHAT]
+    out[k, 12] = 1.0 if sat else 0.0
 
 
 @dataclass

@@ -27,9 +27,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numba import njit
 
-from ..control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2
 from ..hysteresis import P_KV, actuator_displacement, bouc_wen_step
-from ..loop import _COL, N_OUT, LoopConfig, LoopResult, _ChainArrays, controller_chain_step
+from ..loop import (
+    _COL,
+    N_OUT,
+    LoopConfig,
+    LoopResult,
+    _ChainArrays,
+    controller_chain_step,
+    record_sample,
+)
 from ..stage import second_order_step, sensor_step
 from ..validation import check_range
 
@@ -134,25 +141,6 @@ def _axis_controller(ax, xd, ymeas, dt):
 
 
 @njit(cache=True)
-def _write(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
-    # Same columns as piezoscan.loop.run_kernel.
-    out[k, 0] = r
-    out[k, 1] = xm
-    out[k, 2] = x
-    out[k, 3] = y
-    out[k, 4] = u
-    out[k, 5] = u_a
-    out[k, 6] = h
-    out[k, 7] = s_obs[0]
-    if mode == 2:
-        out[k, 8] = cs[S_PHI0]
-        out[k, 9] = cs[S_PHI1]
-        out[k, 10] = cs[S_PHI2]
-        out[k, 11] = cs[S_EHAT]
-    out[k, 12] = 1.0 if sat else 0.0
-
-
-@njit(cache=True)
 def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy, cyx,
                         out_x, out_y):
     """Run both axes over a record; fills ``out_x``, ``out_y`` (n x N_OUT). States end updated.
@@ -184,8 +172,8 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
             vin_y = v_y + cyx * v_x
         second_order_step(Ad_x, Bd_x, s_stage_x, vin_x, f_x[k])
         second_order_step(Ad_y, Bd_y, s_stage_y, vin_y, f_y[k])
-        _write(out_x, k, r_x, xm_x, x, ym_x, u_x, ua_x, h_x, s_obs_x, mode_x, cs_x, sat_x)
-        _write(out_y, k, r_y, xm_y, y, ym_y, u_y, ua_y, h_y, s_obs_y, mode_y, cs_y, sat_y)
+        record_sample(out_x, k, r_x, xm_x, x, ym_x, u_x, ua_x, h_x, s_obs_x, mode_x, cs_x, sat_x)
+        record_sample(out_y, k, r_y, xm_y, y, ym_y, u_y, ua_y, h_y, s_obs_y, mode_y, cs_y, sat_y)
 
 
 class _AxisState(_ChainArrays):
