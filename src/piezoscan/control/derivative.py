@@ -33,13 +33,14 @@ def lowpass_alpha(cutoff_hz: float, sample_time: float) -> float:
 
 
 @njit(cache=True)
-def filtered_difference_step(alpha: float, s, x: float, dt: float) -> float:
+def filtered_difference_step(alpha: float, s, i: int, x: float, dt: float) -> float:
     """Backward difference (x - x_prev) / dt through a first-order low-pass of pole ``alpha``.
 
-    ``s`` = [x_prev, derivative] is updated in place; returns the new derivative estimate.
+    ``s[i]`` = x_prev and ``s[i + 1]`` = derivative (a controller keeps them inside its own
+    state vector) are updated in place; returns the new derivative estimate.
     """
-    raw = (x - s[S_PREV]) / dt
-    d = alpha * s[S_DERIV] + (1.0 - alpha) * raw
-    s[S_PREV] = x
-    s[S_DERIV] = d
+    raw = (x - s[i + S_PREV]) / dt
+    d = alpha * s[i + S_DERIV] + (1.0 - alpha) * raw
+    s[i + S_PREV] = x
+    s[i + S_DERIV] = d
     return d

@@ -107,7 +107,7 @@ def pid_step(p, s, x_ref: float, y: float, dt: float) -> float:
     """One sample of the PID; returns the limited output (V). ``s`` is updated in place."""
     e = p[P_SCALE] * (x_ref - y)
     d_input = -p[P_SCALE] * y if p[P_DMEAS] > 0.0 else e
-    d = filtered_difference_step(p[P_ALPHA], s[S_DPREV : S_DVAL + 1], d_input, dt)
+    d = filtered_difference_step(p[P_ALPHA], s, S_DPREV, d_input, dt)
     v = p[P_KP] * e + s[S_INT] + p[P_KD] * d
     u = min(p[P_UMAX], max(p[P_UMIN], v))
     # Integrate the error, and bleed the integral back while the output is limited.

@@ -151,7 +151,7 @@ def rmrac_step(p, s, r: float, xm: float, xm_dot: float, y: float, dt: float) ->
     dt : float
         Sample period, s.
     """
-    v = filtered_difference_step(p[P_ALPHA], s[S_YPREV : S_VEL + 1], y, dt)
+    v = filtered_difference_step(p[P_ALPHA], s, S_YPREV, y, dt)
     e = xm - y
     e_dot = xm_dot - v
     e_hat = p[P_P21] * e + p[P_P22] * e_dot
