@@ -59,15 +59,22 @@ def plot_stage_fit(fit, path: str | Path) -> Path:
         f, H, Hf, used = c["f"], c["H"], c["H_fit"], c["used"]
         fu = f[used]
         keep = (f >= 0.5 * fu.min()) & (f <= 2.0 * fu.max())
-        ax1.loglog(f[keep], np.abs(H[keep]) * 1e6, ".", ms=2, color="0.7", label="H1 (all)")
+        ax1.loglog(f[keep], np.abs(H[keep]) * 1e6, ".", ms=2, color="0.7",
+                   label="H1 outside the fitted band")
         ax1.loglog(f[used], np.abs(H[used]) * 1e6, ".", ms=3, color="k", label="H1 (fitted)")
         ax1.loglog(f[keep], np.abs(Hf[keep]) * 1e6, lw=1, color="C0", label="fit")
         ax1.set_ylabel("|H| (um/V)")
         ax1.legend()
-        ph = np.degrees(np.unwrap(np.angle(H[keep])))
-        ax2.semilogx(f[keep], ph, ".", ms=2, color="0.7")
-        ax2.semilogx(f[used], np.degrees(np.unwrap(np.angle(H[used]))), ".", ms=3, color="k")
-        ax2.semilogx(f[keep], np.degrees(np.unwrap(np.angle(Hf[keep]))), lw=1, color="C0")
+        # Phase of each point in (-360, 0] deg: unwrapping through the unexcited noise outside
+        # the band would wind it by thousands of degrees.
+        def phase(h):
+            return -np.mod(-np.degrees(np.angle(h)), 360.0)
+
+        ax2.semilogx(f[keep], phase(H[keep]), ".", ms=2, color="0.7")
+        ax2.semilogx(f[used], phase(H[used]), ".", ms=3, color="k")
+        ax2.semilogx(f[keep], phase(Hf[keep]), lw=1, color="C0")
+        ax2.set_ylim(-370, 10)
+        ax2.set_yticks([-360, -270, -180, -90, 0])
         ax2.set_ylabel("phase (deg)")
         ax2.set_xlabel("frequency (Hz)")
     ax1.set_title(title)
