@@ -66,7 +66,7 @@ def _object_loop(cfg: LoopConfig, x_d: np.ndarray) -> dict[str, np.ndarray]:
         else:
             x_m = reference.x
             reference.step(r)
-            u = pid.step(x_m, y) if cfg.controller == "pid" else cfg.feedforward.gain * r
+            u = pid.step(x_m, y) if cfg.controller == "pid" else cfg.feedforward_params.gain * r
         u_ff = lin.step(u) if cfg.linearize else u
         u_a = amp.step(u_ff)
         saturated = amp.saturated

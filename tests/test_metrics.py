@@ -98,3 +98,12 @@ def test_residual_vibration_amplitude_of_decaying_cosine():
     assert amp == pytest.approx(0.2 * math.exp(-5.0), rel=1e-3)
     with pytest.raises(ValueError, match="fewer than 10"):
         residual_vibration_amplitude(t, x, 0.0, 5e-5)
+
+
+def test_mask_intervals_lists_the_runs_of_selected_samples():
+    from piezoscan.metrics import mask_intervals
+
+    t = np.arange(10) * 0.1
+    mask = np.array([0, 1, 1, 0, 0, 1, 1, 1, 0, 1], dtype=bool)
+    got = mask_intervals(t, mask)
+    np.testing.assert_allclose(got, [[0.1, 0.2], [0.5, 0.7], [0.9, 0.9]])

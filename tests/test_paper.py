@@ -35,6 +35,9 @@ def test_json_has_the_documented_layout(report):
         for ctrl in ("rmrac", "pid"):
             assert {"mace_um", "mrce_pct", "x_fs_um", "window_s", "final_gains"} <= set(row[ctrl])
         assert "reduction_pct" in row
+    tri = report["table1"]["triangle_sine"]["rmrac"]["window_s"]
+    assert tri[0][0] == pytest.approx(0.4) and len(tri) == 1  # after the adaptive process
+    assert len(report["table1"]["square"]["rmrac"]["window_s"]) == 6  # one run per half period
     assert set(report["open_loop"]["loop_width_pct"]) == {"raw", "linearized"}
     assert set(report["open_loop"]["residual_vibration"]) == {"unshaped_um", "shaped_um"}
 

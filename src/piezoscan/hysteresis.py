@@ -309,5 +309,9 @@ class Linearizer:
         return linearize(self._p, self.state, float(u))
 
     def observe(self, u_applied: float) -> float:
-        """Advance the observer with the voltage actually applied; return the new h_hat (m)."""
+        """Advance the observer with the voltage actually applied.
+
+        Returns h_hat just after the jump to ``u_applied`` (m); :attr:`h_hat` then reads the
+        value at the end of the hold, which the next :meth:`step` uses.
+        """
         return bouc_wen_step(self._p, self.state, float(u_applied), self.sample_time)

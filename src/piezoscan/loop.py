@@ -87,8 +87,12 @@ class LoopConfig:
         Noise, bandwidth, ADC, delay and seed.
     controller : {"rmrac", "pid", "open"}
         Feedback law; ``"open"`` applies ``feedforward.gain * r``.
-    rmrac, pid, feedforward : parameter sets
+    rmrac, pid : parameter sets
         Parameters of each controller.
+    feedforward : FeedforwardParams or None
+        Open-loop gain; ``None`` (default) is :func:`open_loop_gain`, the static inverse of the
+        stage (reference-model DC gain / stage DC gain), so ``"open"`` tracks x_d statically.
+        ``FeedforwardParams(1.0)`` applies the command r as a voltage.
     shaper : {"none", "zv", "zvd", "zvdd", "ei"}
         Input shaper on the desired displacement (default ``"zvd"``, the paper's ZVDS).
     shaper_model : StageParams or None
@@ -108,7 +112,7 @@ class LoopConfig:
     controller: str = "rmrac"
     rmrac: RMRACParams = field(default_factory=RMRACParams)
     pid: PIDParams = field(default_factory=PIDParams)
-    feedforward: FeedforwardParams = field(default_factory=FeedforwardParams)
+    feedforward: FeedforwardParams | None = None
     shaper: str = "zvd"
     shaper_model: StageParams | None = None
     shaper_method: str = "split"
@@ -145,7 +149,14 @@ class LoopConfig:
             return self.rmrac.as_array(dt), self.rmrac.initial_state()
         if self.controller == "pid":
             return self.pid.as_array(dt), self.pid.initial_state()
-        return self.feedforward.as_array(), np.zeros(1)
+        return self.feedforward_params.as_array(), np.zeros(1)
+
+    @property
+    def feedforward_params(self) -> FeedforwardParams:
+        """The open-loop gain in force (:func:`open_loop_gain` when ``feedforward`` is None)."""
+        if self.feedforward is not None:
+            return self.feedforward
+        return FeedforwardParams(gain=open_loop_gain(self))
 
 
 @njit(cache=True)
@@ -230,7 +241,10 @@ class LoopResult:
     u, u_a : ndarray
         Controller output and applied voltage, V.
     h, h_hat : ndarray
-        True and observed hysteresis displacement, m.
+        True and observed hysteresis displacement, m: h just after the voltage jump of the
+        sample, h_hat at the end of its hold (the value the linearizer uses at the next
+        sample); with a perfect observer they differ by the printed delta term's creep over
+        one sample, delta u dt (below 4e-11 m).
     phi0, phi1, phi2, e_hat : ndarray
         RMRAC gains and filtered error (zero for other controllers).
     saturated : ndarray

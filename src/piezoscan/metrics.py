@@ -54,6 +54,15 @@ def exclude_after(t: np.ndarray, events: np.ndarray, duration: float) -> np.ndar
     return keep
 
 
+def mask_intervals(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
+    """The runs of selected samples as [first time, last time] pairs, s."""
+    t = np.asarray(t, dtype=float)
+    m = np.asarray(mask, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.r_[0, m.astype(np.int8), 0]))
+    return [[float(t[i0]), float(t[i1 - 1])] for i0, i1 in zip(edges[::2], edges[1::2],
+                                                                 strict=True)]
+
+
 def loop_width(u: np.ndarray, x: np.ndarray, n_grid: int = 200) -> float:
     """Hysteresis loop width as a fraction of the output span.
 

@@ -227,8 +227,10 @@ def run_experiment(name: str, setup: PaperSetup | None = None) -> ExperimentResu
         "pid": simulate(setup.config("pid"), x_d),
     }
     scores = {k: score(r, mask, exp.x_fs, setup.score_on) for k, r in runs.items()}
+    intervals = metrics.mask_intervals(t, mask)
     for k, r in runs.items():
-        scores[k]["window_s"] = exp.window_text
+        scores[k]["window_s"] = intervals
+        scores[k]["window"] = exp.window_text
         scores[k]["saturated_samples"] = int(r.saturated.sum())
     scores["rmrac"]["final_gains"] = list(runs["rmrac"].final_gains())
     scores["pid"]["final_gains"] = None

@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from . import metrics  # noqa: E402
 from .paper import TABLE1_PAPER, ExperimentResult, OpenLoopResult  # noqa: E402
 
 UM = 1e6
@@ -109,13 +110,8 @@ def experiment(res: ExperimentResult) -> plt.Figure:
 
 def _shade_excluded(ax, t: np.ndarray, mask: np.ndarray) -> None:
     """Grey out the samples outside the scoring window."""
-    out = ~mask
-    if not out.any():
-        return
-    edges = np.flatnonzero(np.diff(np.r_[0, out.astype(int), 0]))
-    for k, (i0, i1) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
-        ax.axvspan(t[i0], t[min(i1, t.shape[0] - 1)], color="0.85", zorder=0,
-                   label="not scored" if k == 0 else None)
+    for k, (t0, t1) in enumerate(metrics.mask_intervals(t, ~mask)):
+        ax.axvspan(t0, t1, color="0.85", zorder=0, label="not scored" if k == 0 else None)
 
 
 def table1(rep: dict) -> plt.Figure:
