@@ -61,9 +61,9 @@ SIGNALS = (
     "saturated",
 )
 """Named signals of a :class:`LoopResult` (SI: s, m, V)."""
-# Columns of the kernel's output array (SIGNALS without t and x_d).
-_COL = {name: i for i, name in enumerate(SIGNALS[2:])}
-N_OUT = len(_COL)
+SIGNAL_COLUMNS = {name: i for i, name in enumerate(SIGNALS[2:])}
+"""Column of each signal in the kernels' output array (SIGNALS without t and x_d)."""
+N_OUT = len(SIGNAL_COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -297,8 +297,12 @@ class LoopResult:
         return path
 
 
-class _ChainArrays:
-    """Parameter and state arrays of the controller side, built from a configuration."""
+class ChainArrays:
+    """Parameter and state arrays of the controller side, built from a configuration.
+
+    The arguments :func:`controller_chain_step` takes, as attributes; loops over several axes
+    keep one per axis.
+    """
 
     def __init__(self, config: LoopConfig) -> None:
         dt = config.sample_time
@@ -317,13 +321,14 @@ class _ChainArrays:
         self.amp_p = config.amplifier.as_array()
 
     def reset(self) -> None:
+        """Every state back to rest (gains to their initial values)."""
         self.shaper_buf[:] = 0.0
         self.s_ref[:] = 0.0
         self.cs[:] = self.config.controller_params()[1]
         self.s_obs[:] = 0.0
 
 
-class ControllerChain(_ChainArrays):
+class ControllerChain(ChainArrays):
     """The controller side of the loop for a real-time loop: ``u_a = chain.step(x_d, y)``.
 
     Shaper, reference model, controller, linearizer and amplifier limits/DAC in one compiled
@@ -390,7 +395,7 @@ def simulate(
         if f.shape != x_d.shape or not np.all(np.isfinite(f)):
             raise ValueError("disturbance must be finite and have the shape of x_d")
     dt = config.sample_time
-    chain = _ChainArrays(config)
+    chain = ChainArrays(config)
     p_act = config.actuator.as_array()
     s_act = np.zeros(2)
     Ad, Bd = config.stage.discretize(dt)
@@ -405,7 +410,7 @@ def simulate(
         chain.amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
     )
     t = np.arange(n) * dt
-    cols = {name: out[:, i].copy() for name, i in _COL.items()}
+    cols = {name: out[:, i].copy() for name, i in SIGNAL_COLUMNS.items()}
     return LoopResult(t=t, x_d=x_d.copy(), config=config, **cols)
 
 
@@ -423,6 +428,9 @@ __all__ = [
     "LoopConfig",
     "LoopResult",
     "ControllerChain",
+    "ChainArrays",
+    "SIGNAL_COLUMNS",
+    "record_sample",
     "SIGNALS",
     "simulate",
     "controller_chain_step",

@@ -29,11 +29,11 @@ from numba import njit
 
 from ..hysteresis import P_KV, actuator_displacement, bouc_wen_step
 from ..loop import (
-    _COL,
+    SIGNAL_COLUMNS,
     N_OUT,
     LoopConfig,
     LoopResult,
-    _ChainArrays,
+    ChainArrays,
     controller_chain_step,
     record_sample,
 )
@@ -176,7 +176,7 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
         record_sample(out_y, k, r_y, xm_y, y, ym_y, u_y, ua_y, h_y, s_obs_y, mode_y, cs_y, sat_y)
 
 
-class _AxisState(_ChainArrays):
+class _AxisState(ChainArrays):
     """Every parameter and state array of one axis (controller side and plant)."""
 
     def __init__(self, config: LoopConfig) -> None:
@@ -250,7 +250,7 @@ class TwoAxisRunner:
         -------
         tuple of ndarray
             Per-axis signal arrays (n x N_OUT), columns as in :mod:`piezoscan.loop`
-            (``piezoscan.loop._COL``).
+            (``piezoscan.loop.SIGNAL_COLUMNS``).
         """
         xd_x = np.ascontiguousarray(xd_x, dtype=float)
         xd_y = np.ascontiguousarray(xd_y, dtype=float)
@@ -280,7 +280,7 @@ class TwoAxisRunner:
 
 def _result(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> LoopResult:
     t = np.arange(x_d.shape[0]) * config.sample_time
-    cols = {name: out[:, i].copy() for name, i in _COL.items()}
+    cols = {name: out[:, i].copy() for name, i in SIGNAL_COLUMNS.items()}
     return LoopResult(t=t, x_d=x_d.copy(), config=config, **cols)
 
 

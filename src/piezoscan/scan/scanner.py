@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..control import PAPER_GAINS, FeedforwardParams
-from ..loop import _COL, N_OUT, LoopConfig, open_loop_gain
+from ..loop import SIGNAL_COLUMNS, N_OUT, LoopConfig, open_loop_gain
 from ..validation import check_choice, check_int_range, check_range
 from .imaging import HeightMap, ImageAccumulator, grating
 from .platform import TwoAxisConfig, TwoAxisRunner
@@ -296,7 +296,7 @@ def simulate_scan(
     runner = TwoAxisRunner(platform)
     block = max(1, int(round(chunk_lines * fs / scan.rate_lines_per_s)))
     buf = (np.zeros((block, N_OUT)), np.zeros((block, N_OUT)))
-    ix, imeas, iua, isat = _COL["x"], _COL["y"], _COL["u_a"], _COL["saturated"]
+    ix, imeas, iua, isat = SIGNAL_COLUMNS["x"], SIGNAL_COLUMNS["y"], SIGNAL_COLUMNS["u_a"], SIGNAL_COLUMNS["saturated"]
     emax = [0.0, 0.0]
     esq = [0.0, 0.0]
     n_acq = 0
