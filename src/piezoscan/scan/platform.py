@@ -29,11 +29,11 @@ from numba import njit
 
 from ..hysteresis import P_KV, actuator_displacement, bouc_wen_step
 from ..loop import (
-    SIGNAL_COLUMNS,
     N_OUT,
+    SIGNAL_COLUMNS,
+    ChainArrays,
     LoopConfig,
     LoopResult,
-    ChainArrays,
     controller_chain_step,
     record_sample,
 )

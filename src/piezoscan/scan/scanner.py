@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..control import PAPER_GAINS, FeedforwardParams
-from ..loop import SIGNAL_COLUMNS, N_OUT, LoopConfig, open_loop_gain
+from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
 from ..validation import check_choice, check_int_range, check_range
 from .imaging import HeightMap, ImageAccumulator, grating
 from .platform import TwoAxisConfig, TwoAxisRunner
