@@ -296,7 +296,8 @@ def simulate_scan(
     runner = TwoAxisRunner(platform)
     block = max(1, int(round(chunk_lines * fs / scan.rate_lines_per_s)))
     buf = (np.zeros((block, N_OUT)), np.zeros((block, N_OUT)))
-    ix, imeas, iua, isat = SIGNAL_COLUMNS["x"], SIGNAL_COLUMNS["y"], SIGNAL_COLUMNS["u_a"], SIGNAL_COLUMNS["saturated"]
+    col = SIGNAL_COLUMNS
+    ix, imeas, iua, isat = col["x"], col["y"], col["u_a"], col["saturated"]
     emax = [0.0, 0.0]
     esq = [0.0, 0.0]
     n_acq = 0
