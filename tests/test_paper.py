@@ -82,7 +82,8 @@ def test_zvd_cuts_the_residual_vibration_by_more_than_90_percent(report):
 def test_every_figure_is_written(report):
     names = {p.name for p in report["_out"].glob("*.png")}
     assert {"fig02_03_07_08_hysteresis.png", "fig04_05_residual_vibration.png",
-            "fig14_triangle_sine.png", "fig15_square.png", "fig16_nonperiodic.png",
+            "fig14_triangle_sine.png", "fig15_square.png", "fig15_square_window.png",
+            "fig16_nonperiodic.png",
             "table1.png"} <= names
 
 

@@ -57,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         "fig04_05_residual_vibration.png": plots.residual_vibration(ol),
         "fig14_triangle_sine.png": plots.experiment(table["triangle_sine"]),
         "fig15_square.png": plots.experiment(table["square"]),
+        "fig15_square_window.png": plots.square_window(rep),
         "fig16_nonperiodic.png": plots.experiment(table["nonperiodic"]),
         "table1.png": plots.table1(rep),
     }

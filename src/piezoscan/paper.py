@@ -330,6 +330,7 @@ def report(setup: PaperSetup, ol: OpenLoopResult, table: dict[str, ExperimentRes
         }
     return {
         "table1": t1,
+        "square_window_sensitivity": square_window_sensitivity(table["square"], setup),
         "open_loop": {
             "loop_width_pct": ol.loop_width_pct,
             "platform_loop_width_pct": ol.platform_loop_width_pct,
@@ -338,6 +339,27 @@ def report(setup: PaperSetup, ol: OpenLoopResult, table: dict[str, ExperimentRes
         },
         "setup": setup.describe(),
     }
+
+
+SENSITIVITY_EXCLUDE_S = (0.0005, 0.001, 0.00157, 0.002, 0.005, 0.01, 0.02, 0.05)
+
+
+def square_window_sensitivity(res: ExperimentResult, setup: PaperSetup) -> dict:
+    """MACE of both controllers on the square against the time not scored after each edge.
+
+    The paper scores the square "without considering the delay period" and gives no number;
+    this shows how much the choice matters for each controller.
+    """
+    t = res.runs["rmrac"].t
+    edges = ref.square_edges(t, 5.0)
+    out: dict = {"exclude_after_edge_s": list(SENSITIVITY_EXCLUDE_S)}
+    for key, run in res.runs.items():
+        y = run.y if setup.score_on == "measured" else run.x
+        out[f"{key}_mace_um"] = [
+            metrics.mace(y, run.x_m, metrics.exclude_after(t, edges, d)) / UM
+            for d in SENSITIVITY_EXCLUDE_S
+        ]
+    return out
 
 
 def format_table1(rep: dict) -> str:

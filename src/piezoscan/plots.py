@@ -114,6 +114,26 @@ def _shade_excluded(ax, t: np.ndarray, mask: np.ndarray) -> None:
         ax.axvspan(t0, t1, color="0.85", zorder=0, label="not scored" if k == 0 else None)
 
 
+def square_window(rep: dict) -> plt.Figure:
+    """MACE on the square against the time not scored after each edge (log-log)."""
+    s = rep["square_window_sensitivity"]
+    ms = np.asarray(s["exclude_after_edge_s"]) * 1e3
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key in ("rmrac", "pid"):
+        ax.loglog(ms, s[f"{key}_mace_um"], "o-", color=COLORS[key], label=key.upper())
+        ax.axhline(TABLE1_PAPER["square"][key][0], color=COLORS[key], ls=":",
+                   label=f"{key.upper()} paper ({TABLE1_PAPER['square'][key][0]} um)")
+    used_ms = rep["table1"]["square"]["rmrac"]["window_s"][0][0] * 1e3  # first edge at t = 0
+    ax.axvline(used_ms, color="0.5", ls="--", label=f"Table I: {used_ms:.2f} ms")
+    ax.set_xlabel("time not scored after each edge (ms)")
+    ax.set_ylabel("MACE (um)")
+    ax.set_title("Square (Fig. 15): error against the delay left out after each edge\n"
+                 "(Table I: the ZVD's delay of one damped period plus one period)", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def table1(rep: dict) -> plt.Figure:
     """Table I as bars: MACE of RMRAC and PID, ours beside the paper's."""
     names = list(rep["table1"])
