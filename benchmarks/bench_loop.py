@@ -192,6 +192,8 @@ def build_interconnect(config: LoopConfig):
     """
     import control as ct
 
+    if config.controller == "pid":
+        raise ValueError("build_interconnect does not model the PID's saturation tracking")
     dt = config.sample_time
     ch = ControllerChain(config)
     taps, r_scale = ch.taps, ch.r_scale
@@ -242,7 +244,8 @@ def build_interconnect(config: LoopConfig):
 
     def ctrl_upd(t, s, u, p):
         s, _ = ctrl_eval(s, u)
-        report_saturation(mode, s, u[4] > 0.5)
+        # RMRAC only (checked in build_interconnect): the applied voltage is not needed.
+        report_saturation(mode, cp, s, u[4] > 0.5, 0.0, dt)
         return s
 
     def ctrl_out(t, s, u, p):

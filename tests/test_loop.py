@@ -70,6 +70,8 @@ def _object_loop(cfg: LoopConfig, x_d: np.ndarray) -> dict[str, np.ndarray]:
         u_ff = lin.step(u) if cfg.linearize else u
         u_a = amp.step(u_ff)
         saturated = amp.saturated
+        if saturated and cfg.controller == "pid":
+            pid.track(u_a + (u - u_ff))
         if cfg.linearize:
             lin.observe(u_a)
         x_pa = act.step(u_a)
@@ -237,3 +239,34 @@ def test_loop_result_csv_and_npz_round_trip(tmp_path):
     for i, name in enumerate(SIGNALS):
         assert np.array_equal(values[:, i], getattr(res, name)), name
     assert res.final_gains() == (res.phi0[-1], res.phi1[-1], res.phi2[-1])
+
+
+def test_pid_integral_tracks_amplifier_saturation_after_the_linearizer():
+    # A 20 um step needs ~84 V; the amplifier gives 60 V. The PID's own limits (0-150 V) are
+    # never reached, so only the amplifier's flag can stop the wind-up. With tracking the PID
+    # output stays near the applied voltage (as a controller output, u_a + h_hat / kv); with
+    # tracking disabled (Tt huge) the integral winds up to the PID's own 150 V limit.
+    from piezoscan.control import PIDParams
+    from piezoscan.references import time_vector
+
+    t = time_vector(0.06, 50e3)
+    x_d = np.where(t < 0.04, 20e-6, 5e-6)
+    amp = AmplifierParams(u_max=60.0)
+    runs = {}
+    for label, tt in (("tracking", None), ("none", 1e12)):
+        cfg = LoopConfig(controller="pid", amplifier=amp, shaper="none",
+                         pid=PIDParams(tracking_time=tt), sensor=SensorParams(noise_rms=0.0))
+        runs[label] = simulate(cfg, x_d)
+    sat = (t > 0.01) & (t < 0.04)
+    with_tracking = runs["tracking"]
+    offset = with_tracking.u - (with_tracking.u_a + with_tracking.h_hat / 1.2e-7)
+    assert with_tracking.saturated[sat].all()
+    assert np.max(with_tracking.u[sat]) < 60.0 + 25.0  # bounded near the applied voltage
+    assert np.max(np.abs(offset[sat])) < 25.0
+    assert np.max(runs["none"].u[sat]) == pytest.approx(150.0)  # wound up to its own limit
+    # After the step down, the wound-up integral holds the stage far above the new target
+    # (measured: 6.3 um off 1 ms after, against 3.0 um with tracking).
+    after = t >= 0.041
+    def worst(r):
+        return np.max(np.abs(r.x - r.x_m)[after])
+    assert worst(with_tracking) < 0.6 * worst(runs["none"])

@@ -209,7 +209,14 @@ int run_loop(long n, const double *x_d, const double *f, const double *noise, do
         int sat;
         double u_a = amplifier_step(amp_p, u_ff, &sat);
         if (lin_on) bouc_wen_step(p_obs, s_obs, u_a, dt);
-        if (mode == 2) cs[R_SAT] = sat ? 1.0 : 0.0;
+        /* control.report_saturation */
+        if (mode == 2) {
+            cs[R_SAT] = sat ? 1.0 : 0.0;
+        } else if (mode == 1 && sat) {
+            double u_app = u_a + (u - u_ff);
+            cs[D_INT] += dt * cp[D_KT] * (u_app - cs[D_OUT]);
+            cs[D_OUT] = u_app;
+        }
         /* plant side: loop.plant_step */
         double h = bouc_wen_step(p_act, s_act, u_a, dt);
         double v = (p_act[P_KV] * u_a + p_act[P_X0] + h) / p_act[P_KV];

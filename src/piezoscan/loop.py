@@ -177,15 +177,22 @@ def controller_chain_step(
     u_a, saturated = amplifier_step(amp_p, u_ff)
     if lin_on:
         bouc_wen_step(p_obs, s_obs, u_a, dt)
-    report_saturation(mode, cs, saturated)
+    # The applied voltage as a controller output: undo the linearizer's offset.
+    report_saturation(mode, cp, cs, saturated, u_a + (u - u_ff), dt)
     return r, xm, u, u_a, saturated
+
+
+@njit(cache=True)
+def actuator_drive(p_act, s_act, u_a, dt):
+    """Actuator of one sample: (hysteresis h (m), stage drive v = x_pa / kv (V))."""
+    h = bouc_wen_step(p_act, s_act, u_a, dt)
+    return h, actuator_displacement(p_act, u_a, h) / p_act[P_KV]
 
 
 @njit(cache=True)
 def plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f, dt):
     """Plant side of one sample: actuator then stage; returns the hysteresis h (m)."""
-    h = bouc_wen_step(p_act, s_act, u_a, dt)
-    v = actuator_displacement(p_act, u_a, h) / p_act[P_KV]
+    h, v = actuator_drive(p_act, s_act, u_a, dt)
     second_order_step(Ad, Bd, s_stage, v, f)
     return h
 
@@ -349,6 +356,12 @@ class ControllerChain(ChainArrays):
     def __init__(self, config: LoopConfig | None = None) -> None:
         super().__init__(config or LoopConfig())
         self.last = (0.0, 0.0, 0.0, 0.0, False)
+        """(r, x_m, u, u_a, saturated) of the last sample."""
+
+    def reset(self) -> None:
+        """Every state back to rest (gains to their initial values)."""
+        super().reset()
+        self.last = (0.0, 0.0, 0.0, 0.0, False)
 
     def step(self, x_d: float, y: float) -> float:
         """Applied voltage (V) for desired displacement ``x_d`` and measurement ``y`` (m)."""
@@ -409,9 +422,14 @@ def simulate(
         chain.s_ref, chain.mode, chain.cp, chain.cs, chain.lin_on, chain.p_obs, chain.s_obs,
         chain.amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
     )
-    t = np.arange(n) * dt
+    return result_from_output(config, x_d, out)
+
+
+def result_from_output(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> LoopResult:
+    """The :class:`LoopResult` of a kernel's output array (n x N_OUT) for desired ``x_d``."""
+    t = np.arange(x_d.shape[0]) * config.sample_time
     cols = {name: out[:, i].copy() for name, i in SIGNAL_COLUMNS.items()}
-    return LoopResult(t=t, x_d=x_d.copy(), config=config, **cols)
+    return LoopResult(t=t, x_d=np.array(x_d, dtype=float), config=config, **cols)
 
 
 def shaper_for(config: LoopConfig) -> InputShaper:
@@ -435,6 +453,8 @@ __all__ = [
     "simulate",
     "controller_chain_step",
     "plant_step",
+    "actuator_drive",
+    "result_from_output",
     "run_kernel",
     "open_loop_gain",
     "shaper_for",

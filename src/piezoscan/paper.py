@@ -39,7 +39,6 @@ TABLE1_PAPER = {
 }
 """Table I of the paper as MATH.md section 8 reads it: (MACE um, MRCE %) per controller."""
 
-PAPER_GAINS_EQ44 = PAPER_GAINS
 OBSERVER_MISMATCH = {"kv": 1.02, "A": 1.03, "beta": 0.97, "gamma": 1.03, "delta": 1.05}
 """Factors by which the observer's parameters are off the true actuator's (documented choice)."""
 

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
+from .filters import lowpass_alpha
 from .validation import check_finite, check_int_range, check_positive, check_range
 
 
@@ -346,9 +347,7 @@ class SensorParams:
 
     def as_array(self, sample_time: float) -> np.ndarray:
         """Parameter vector [alpha, lsb, range_min, range_max, delay] for the kernels."""
-        alpha = 0.0
-        if self.bandwidth_hz > 0.0:
-            alpha = math.exp(-2.0 * math.pi * self.bandwidth_hz * sample_time)
+        alpha = lowpass_alpha(self.bandwidth_hz, sample_time)
         return np.array(
             [alpha, self.lsb, self.range_min, self.range_max, float(self.delay_samples)]
         )

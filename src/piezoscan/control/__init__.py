@@ -9,7 +9,7 @@ from __future__ import annotations
 from numba import njit
 
 from .feedforward import FeedforwardParams, feedforward_step
-from .pid import PID, PIDParams, pid_step
+from .pid import PID, PIDParams, pid_step, pid_track
 from .rmrac import PAPER_GAINS, RMRAC, S_SAT, RMRACParams, paper_reference_model, rmrac_step
 
 MODES = {"open": 0, "pid": 1, "rmrac": 2}
@@ -28,10 +28,16 @@ def controller_step(mode: int, p, s, r: float, xm: float, xm_dot: float, y: floa
 
 
 @njit(cache=True)
-def report_saturation(mode: int, s, saturated: bool) -> None:
-    """Tell the controller whether the amplifier saturated (RMRAC freezes adaptation)."""
+def report_saturation(mode: int, p, s, saturated: bool, u_applied: float, dt: float) -> None:
+    """Tell the controller what the amplifier did with its output.
+
+    RMRAC freezes adaptation at the next sample while saturated; the PID back-calculates its
+    integral toward ``u_applied``, the applied voltage expressed as a controller output.
+    """
     if mode == RMRAC_MODE:
         s[S_SAT] = 1.0 if saturated else 0.0
+    elif mode == PID_MODE and saturated:
+        pid_track(p, s, u_applied, dt)
 
 
 __all__ = [

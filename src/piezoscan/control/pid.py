@@ -23,7 +23,7 @@ from .derivative import filtered_difference_step, lowpass_alpha
 # Parameter vector layout.
 (P_KP, P_KI, P_KD, P_SCALE, P_UMIN, P_UMAX, P_KT, P_ALPHA, P_DMEAS) = range(9)
 N_PARAMS = 9
-# State vector layout: integral, derivative filter [prev, derivative], last output.
+# State vector layout: integral, derivative filter [prev, derivative], last output (V).
 S_INT, S_DPREV, S_DVAL, S_OUT = 0, 1, 2, 3
 N_STATE = 4
 
@@ -116,6 +116,18 @@ def pid_step(p, s, x_ref: float, y: float, dt: float) -> float:
     return u
 
 
+@njit(cache=True)
+def pid_track(p, s, u_applied: float, dt: float) -> None:
+    """Back-calculate the integral toward the output actually applied (V).
+
+    For saturation downstream of the PID (the amplifier, after the linearizer): ``u_applied``
+    is the PID output that would have given the applied voltage. The integral bleeds by
+    dt / Tt times the difference, as it does for the PID's own limits.
+    """
+    s[S_INT] += dt * p[P_KT] * (u_applied - s[S_OUT])
+    s[S_OUT] = u_applied
+
+
 class PID:
     """PID controller, one sample at a time.
 
@@ -143,4 +155,12 @@ class PID:
     def step(self, x_ref: float, y: float) -> float:
         """Output (V) for reference ``x_ref`` and measurement ``y`` (both m)."""
         return pid_step(self._p, self.state, float(x_ref), float(y), self.sample_time)
+
+    def track(self, u_applied: float) -> None:
+        """Tell the PID that the stage got ``u_applied`` (V) instead of its last output.
+
+        Call it after :meth:`step` when a limit downstream (the amplifier) clipped the command,
+        so the integral does not wind up; ``u_applied`` is expressed as a PID output.
+        """
+        pid_track(self._p, self.state, float(u_applied), self.sample_time)
 

@@ -27,15 +27,15 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numba import njit
 
-from ..hysteresis import P_KV, actuator_displacement, bouc_wen_step
 from ..loop import (
     N_OUT,
-    SIGNAL_COLUMNS,
     ChainArrays,
     LoopConfig,
     LoopResult,
+    actuator_drive,
     controller_chain_step,
     record_sample,
+    result_from_output,
 )
 from ..stage import second_order_step, sensor_step
 from ..validation import check_range
@@ -44,7 +44,7 @@ MAX_COUPLING = 0.5
 """Largest accepted magnitude of a cross-coupling coefficient."""
 
 
-def _default_y(x: LoopConfig) -> LoopConfig:
+def default_y_axis(x: LoopConfig) -> LoopConfig:
     """The X configuration with the next sensor seed (each axis has its own noise)."""
     return replace(x, sensor=replace(x.sensor, seed=x.sensor.seed + 1))
 
@@ -90,7 +90,7 @@ class TwoAxisConfig:
     @property
     def y_config(self) -> LoopConfig:
         """The Y axis loop, resolved (see ``y``)."""
-        return self.y if self.y is not None else _default_y(self.x)
+        return self.y if self.y is not None else default_y_axis(self.x)
 
     @property
     def axes(self) -> tuple[LoopConfig, LoopConfig]:
@@ -160,10 +160,8 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
         ym_y = sensor_step(sens_py, s_sens_y, y, noise_y[k])
         r_x, xm_x, u_x, ua_x, sat_x = _axis_controller(ax, xd_x[k], ym_x, dt)
         r_y, xm_y, u_y, ua_y, sat_y = _axis_controller(ay, xd_y[k], ym_y, dt)
-        h_x = bouc_wen_step(p_act_x, s_act_x, ua_x, dt)
-        h_y = bouc_wen_step(p_act_y, s_act_y, ua_y, dt)
-        v_x = actuator_displacement(p_act_x, ua_x, h_x) / p_act_x[P_KV]
-        v_y = actuator_displacement(p_act_y, ua_y, h_y) / p_act_y[P_KV]
+        h_x, v_x = actuator_drive(p_act_x, s_act_x, ua_x, dt)
+        h_y, v_y = actuator_drive(p_act_y, s_act_y, ua_y, dt)
         vin_x = v_x
         vin_y = v_y
         if cxy != 0.0:
@@ -278,12 +276,6 @@ class TwoAxisRunner:
         return ox, oy
 
 
-def _result(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> LoopResult:
-    t = np.arange(x_d.shape[0]) * config.sample_time
-    cols = {name: out[:, i].copy() for name, i in SIGNAL_COLUMNS.items()}
-    return LoopResult(t=t, x_d=x_d.copy(), config=config, **cols)
-
-
 def simulate_two_axis(
     config: TwoAxisConfig,
     xd_x: np.ndarray,
@@ -327,7 +319,7 @@ def simulate_two_axis(
         j = min(n, i + step)
         runner.run(xd_x[i:j], xd_y[i:j], out=(out_x[i:j], out_y[i:j]))
     cx, cy = config.axes
-    return _result(cx, xd_x, out_x), _result(cy, xd_y, out_y)
+    return result_from_output(cx, xd_x, out_x), result_from_output(cy, xd_y, out_y)
 
 
 __all__ = [

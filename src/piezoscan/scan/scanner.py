@@ -37,7 +37,7 @@ from ..control import PAPER_GAINS, FeedforwardParams
 from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
 from ..validation import check_choice, check_int_range, check_range
 from .imaging import HeightMap, ImageAccumulator, grating
-from .platform import TwoAxisConfig, TwoAxisRunner
+from .platform import TwoAxisConfig, TwoAxisRunner, default_y_axis
 from .trajectories import ScanParams
 
 NM = 1e-9
@@ -90,7 +90,7 @@ def scan_platform(
     the X sensor seed plus one when not given).
     """
     bx = x or LoopConfig()
-    by = y if y is not None else replace(bx, sensor=replace(bx.sensor, seed=bx.sensor.seed + 1))
+    by = y if y is not None else default_y_axis(bx)
     return TwoAxisConfig(
         x=scan_loop_config(controller, bx, observer_error),
         y=scan_loop_config(controller, by, observer_error),
