@@ -79,6 +79,16 @@ def test_zvd_cuts_the_residual_vibration_by_more_than_90_percent(report):
     assert vib["shaped_um"] < 0.1 * vib["unshaped_um"]
 
 
+def test_digitised_zvd_residual_is_reported_and_small(report):
+    sh = report["open_loop"]["shaper"]
+    # Td = 0.7848 ms is 39.24 samples at 50 kHz: 41 taps, the last impulse split over 39/40.
+    assert sh["taps"] == 41
+    assert sh["duration_ms"] == pytest.approx(0.8)
+    assert 0.0 < sh["residual_vibration_pct_digitized"] < 1.0
+    # MATH.md section 5, checked: designed for zeta = 0.025, applied to 0.045: about 0.09 %.
+    assert sh["residual_vibration_pct_designed_for_zeta_0025"] == pytest.approx(0.09, abs=0.01)
+
+
 def test_every_figure_is_written(report):
     names = {p.name for p in report["_out"].glob("*.png")}
     assert {"fig02_03_07_08_hysteresis.png", "fig04_05_residual_vibration.png",

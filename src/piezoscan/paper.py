@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import metrics
+from . import metrics, shaping
 from . import references as ref
 from .control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
 from .hysteresis import BoucWenParams
@@ -150,8 +150,12 @@ def _triangle_sine(t: np.ndarray) -> np.ndarray:
     )
 
 
+SQUARE_HZ = 5.0
+"""Frequency of the square of Fig. 15 (the digit was lost), Hz."""
+
+
 def _square(t: np.ndarray) -> np.ndarray:
-    return ref.square(t, 5.0, 0.0, 12.5 * UM)
+    return ref.square(t, SQUARE_HZ, 0.0, 12.5 * UM)
 
 
 def _nonperiodic(t: np.ndarray) -> np.ndarray:
@@ -163,11 +167,14 @@ SQUARE_EXCLUDE_PERIODS = 2.0
 delay (one period) plus one period for the reference model and loop to settle."""
 
 
-def _square_window(t: np.ndarray, setup: PaperSetup) -> np.ndarray:
-    model = setup.shaper_model or setup.stage
-    return metrics.exclude_after(
-        t, ref.square_edges(t, 5.0), SQUARE_EXCLUDE_PERIODS * model.damped_period
-    )
+def square_exclusion(setup: PaperSetup) -> float:
+    """Time left out after each square edge in Table I, s."""
+    return SQUARE_EXCLUDE_PERIODS * (setup.shaper_model or setup.stage).damped_period
+
+
+def _square_window(t: np.ndarray, setup: PaperSetup, exclude: float | None = None) -> np.ndarray:
+    d = square_exclusion(setup) if exclude is None else exclude
+    return metrics.exclude_after(t, ref.square_edges(t, SQUARE_HZ), d)
 
 
 EXPERIMENTS = {
@@ -294,6 +301,29 @@ def run_open_loop(setup: PaperSetup | None = None) -> OpenLoopResult:
     return OpenLoopResult(raw, lin, unshaped, shaped, last, widths, platform, vib, win)
 
 
+def shaper_report(setup: PaperSetup) -> dict:
+    """The ZVD as digitised at the control rate, and its residual vibration on the true stage.
+
+    MATH.md section 5: Td/2 is not a whole number of samples, so each impulse is split
+    between its neighbouring samples; the closed-form residual of the digitised taps is the
+    price of that. Also the residual of a ZVD designed for the text's damping of 0.025.
+    """
+    fs = setup.sample_rate_hz
+    st = setup.stage
+    taps = setup.config("open").shaper_taps()
+    amps, times = shaping.zvd(st.natural_frequency_hz, 0.025)
+    return {
+        "type": "zvd",
+        "taps": int(taps.shape[0]),
+        "duration_ms": 1e3 * (taps.shape[0] - 1) / fs,
+        "mean_delay_ms": 1e3 * float(np.sum(taps * np.arange(taps.shape[0]))) / fs,
+        "residual_vibration_pct_digitized": 100.0 * shaping.taps_residual_vibration(
+            taps, fs, st.natural_frequency_hz, st.zeta),
+        "residual_vibration_pct_designed_for_zeta_0025": 100.0 * shaping.residual_vibration(
+            amps, times, st.natural_frequency_hz, st.zeta),
+    }
+
+
 # ---------------------------------------------------------------------------------------------
 # Everything
 
@@ -335,12 +365,14 @@ def report(setup: PaperSetup, ol: OpenLoopResult, table: dict[str, ExperimentRes
             "platform_loop_width_pct": ol.platform_loop_width_pct,
             "residual_vibration": ol.residual_vibration_um,
             "residual_vibration_window_s": list(ol.vibration_window_s),
+            "shaper": shaper_report(setup),
         },
         "setup": setup.describe(),
     }
 
 
-SENSITIVITY_EXCLUDE_S = (0.0005, 0.001, 0.00157, 0.002, 0.005, 0.01, 0.02, 0.05)
+SENSITIVITY_EXCLUDE_S = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05)
+"""Times left out after each square edge for the sensitivity sweep (plus Table I's own), s."""
 
 
 def square_window_sensitivity(res: ExperimentResult, setup: PaperSetup) -> dict:
@@ -350,13 +382,13 @@ def square_window_sensitivity(res: ExperimentResult, setup: PaperSetup) -> dict:
     this shows how much the choice matters for each controller.
     """
     t = res.runs["rmrac"].t
-    edges = ref.square_edges(t, 5.0)
-    out: dict = {"exclude_after_edge_s": list(SENSITIVITY_EXCLUDE_S)}
+    used = square_exclusion(setup)
+    excl = sorted({*SENSITIVITY_EXCLUDE_S, used})
+    out: dict = {"exclude_after_edge_s": excl, "table1_exclude_s": used}
     for key, run in res.runs.items():
         y = run.y if setup.score_on == "measured" else run.x
         out[f"{key}_mace_um"] = [
-            metrics.mace(y, run.x_m, metrics.exclude_after(t, edges, d)) / UM
-            for d in SENSITIVITY_EXCLUDE_S
+            metrics.mace(y, run.x_m, _square_window(t, setup, d)) / UM for d in excl
         ]
     return out
 
@@ -380,6 +412,11 @@ def format_table1(rep: dict) -> str:
                 f"{ours['mrce_pct']:>9.3f} [{paper['mrce_pct']:6.3f}]"
                 f"{ours['x_fs_um']:>9.1f}{red:>20}"
             )
+    sat = ", ".join(
+        f"{name} {row['rmrac']['saturated_samples']}/{row['pid']['saturated_samples']}"
+        for name, row in rep["table1"].items()
+    )
+    lines.append(f"samples at an amplifier limit (RMRAC/PID): {sat}")
     s = rep["setup"]
     lines.append(
         f"scored on the {s['scored_on']} displacement; sensor {s['sensor_noise_nm_rms']:g} nm rms, "

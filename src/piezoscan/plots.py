@@ -56,13 +56,13 @@ def residual_vibration(ol: OpenLoopResult) -> plt.Figure:
     a0.set_ylabel("voltage before linearisation (V)")
     a0.set_title("Fig. 4: square voltage 0-50 V, 5 Hz")
     a0.legend(fontsize=8)
-    zoom = un.t < 0.012
+    zoom = un.t < ol.vibration_window_s[1]
     a1.plot(un.t[zoom] * 1e3, un.x[zoom] * UM, color=COLORS["raw"],
             label=f"unshaped: residual {ol.residual_vibration_um['unshaped_um']:.3f} um")
     a1.plot(sh.t[zoom] * 1e3, sh.x[zoom] * UM, color=COLORS["lin"],
             label=f"ZVD: residual {ol.residual_vibration_um['shaped_um']:.4f} um")
     lo, hi = (v * 1e3 for v in ol.vibration_window_s)
-    a1.axvspan(lo, min(hi, 12.0), color="0.9", zorder=0, label="window of the residual")
+    a1.axvspan(lo, hi, color="0.9", zorder=0, label="window of the residual")
     a1.set_xlabel("time after the first edge (ms)")
     a1.set_ylabel("stage displacement X (um)")
     a1.set_title("Fig. 5: residual vibration at 1.28 kHz")
@@ -80,7 +80,7 @@ def experiment(res: ExperimentResult) -> plt.Figure:
     r, p = res.runs["rmrac"], res.runs["pid"]
     t = r.t
     a = axes[0]
-    a.plot(t, r.x_m * UM, color=COLORS["ref"], lw=2.2, label="desired x_m (reference model)")
+    a.plot(t, r.x_m * UM, color=COLORS["ref"], lw=2.2, label="x_m: x_d through the ZVD and the reference model (42)")
     a.plot(t, r.y * UM, color=COLORS["rmrac"], lw=0.9, label="RMRAC (measured)")
     a.plot(t, p.y * UM, color=COLORS["pid"], lw=0.9, ls="--", label="PID (measured)")
     a.set_ylabel("displacement (um)")
@@ -90,12 +90,12 @@ def experiment(res: ExperimentResult) -> plt.Figure:
     paper = TABLE1_PAPER[exp.name]
     for key, run in (("pid", p), ("rmrac", r)):
         s = res.scores[key]
-        b.plot(t, (run.y - run.x_m) * UM, color=COLORS[key], lw=0.7,
+        b.plot(t, (run.x_m - run.y) * UM, color=COLORS[key], lw=0.7,
                label=f"{key.upper()}: MACE {s['mace_um']:.3f} um [paper {paper[key][0]:.3f}]")
     lim = 3.0 * res.scores["pid"]["mace_um"]
     b.set_ylim(-lim, lim)
     _shade_excluded(b, t, res.mask)
-    b.set_ylabel("error y - x_m (um)")
+    b.set_ylabel("error x_m - y (um)")
     b.legend(fontsize=8, loc="upper right")
     if has_gains:
         c = axes[2]
@@ -123,7 +123,7 @@ def square_window(rep: dict) -> plt.Figure:
         ax.loglog(ms, s[f"{key}_mace_um"], "o-", color=COLORS[key], label=key.upper())
         ax.axhline(TABLE1_PAPER["square"][key][0], color=COLORS[key], ls=":",
                    label=f"{key.upper()} paper ({TABLE1_PAPER['square'][key][0]} um)")
-    used_ms = rep["table1"]["square"]["rmrac"]["window_s"][0][0] * 1e3  # first edge at t = 0
+    used_ms = s["table1_exclude_s"] * 1e3
     ax.axvline(used_ms, color="0.5", ls="--", label=f"Table I: {used_ms:.2f} ms")
     ax.set_xlabel("time not scored after each edge (ms)")
     ax.set_ylabel("MACE (um)")

@@ -55,7 +55,8 @@ class RMRACParams:
     ks : float
         Robust switching gain, V (>= 0; default 0.3 V, MATH.md: 0.1-0.6 V reproduce the paper).
     boundary_layer : float
-        eps of sat(e_hat / eps), m (>= 0); 0 (default) is the pure sgn of the paper.
+        eps of sat(e_hat / eps) (>= 0), in the units of e_hat = 13.33 e + 0.0018 e' (e in m,
+        e' in m/s: "P-weighted metres"); 0 (default) is the pure sgn of the paper.
     initial_gains : tuple of float
         phi0, phi1, phi2 at reset: zeros (Fig. 14) or :data:`PAPER_GAINS` (eq. 44).
     velocity_cutoff_hz : float
