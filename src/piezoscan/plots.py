@@ -80,7 +80,8 @@ def experiment(res: ExperimentResult) -> plt.Figure:
     r, p = res.runs["rmrac"], res.runs["pid"]
     t = r.t
     a = axes[0]
-    a.plot(t, r.x_m * UM, color=COLORS["ref"], lw=2.2, label="x_m: x_d through the ZVD and the reference model (42)")
+    a.plot(t, r.x_m * UM, color=COLORS["ref"], lw=2.2,
+           label="x_m: x_d through the ZVD and the reference model (42)")
     a.plot(t, r.y * UM, color=COLORS["rmrac"], lw=0.9, label="RMRAC (measured)")
     a.plot(t, p.y * UM, color=COLORS["pid"], lw=0.9, ls="--", label="PID (measured)")
     a.set_ylabel("displacement (um)")
