@@ -53,3 +53,11 @@ def test_reproduce_with_a_missing_model_file_fails_with_one_line(tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2
     assert len(err) == 1 and "nope.toml" in err[0]
+
+
+def test_reproduce_refuses_a_folder_as_json_before_running(tmp_path, capsys):
+    status = cli.main(["reproduce", "--out", str(tmp_path / "o"), "--quiet",
+                       "--json", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2
+    assert len(err) == 1 and "is a folder" in err[0]

@@ -103,3 +103,10 @@ def test_concatenate_joins_pieces():
     a = np.array([1.0, 2.0])
     b = np.array([3.0])
     np.testing.assert_array_equal(concatenate(a, b), [1.0, 2.0, 3.0])
+
+
+def test_time_vector_refuses_a_record_past_the_sample_budget():
+    from piezoscan.references import time_vector
+
+    with pytest.raises(ValueError, match=r"duration = 1e\+07 s .* at most 1e\+08"):
+        time_vector(1e7, 50e3)

@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
     json_path = Path(args.json) if args.json else out / "reproduce.json"
+    if json_path.is_dir():
+        raise ValueError(f"--json {json_path} is a folder; give a file name")
 
     steps = 2 + len(paper.EXPERIMENTS) + 1
     bar = Progress(steps, enabled=not args.quiet)

@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .validation import check_finite, check_positive
+from .validation import check_finite, check_positive, check_sample_count
 
 
 def time_vector(duration: float, sample_rate_hz: float) -> np.ndarray:
     """Sample times 0, 1/fs, ... up to (not including) ``duration`` s."""
-    d = check_positive("duration", duration)
-    fs = check_positive("sample_rate_hz", sample_rate_hz)
-    return np.arange(int(round(d * fs))) / fs
+    n = check_sample_count("duration", duration, "sample_rate_hz", sample_rate_hz)
+    return np.arange(n) / float(sample_rate_hz)
 
 
 def _levels(low: float, high: float) -> tuple[float, float]:

@@ -92,3 +92,30 @@ def check_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
         allowed = ", ".join(repr(c) for c in choices)
         raise ValueError(f"{name} = {value!r} is not one of {allowed}")
     return value
+
+
+MAX_SAMPLES = 100_000_000
+"""Most samples one record may hold (1e8: 2000 s at 50 kHz, 0.8 GB per signal column)."""
+
+
+def check_sample_count(
+    duration_name: str, duration: float, rate_name: str, rate: float
+) -> int:
+    """Number of samples of ``duration`` s at ``rate`` Hz, or ``ValueError`` past MAX_SAMPLES.
+
+    Parameters
+    ----------
+    duration_name, rate_name : str
+        Parameter names used in the message.
+    duration, rate : float
+        Record length (s) and sample rate (Hz), both finite and > 0.
+    """
+    d = check_positive(duration_name, duration)
+    fs = check_positive(rate_name, rate)
+    n = d * fs
+    if n > MAX_SAMPLES:
+        raise ValueError(
+            f"{duration_name} = {duration:g} s at {rate_name} = {rate:g} Hz is {n:.3g} samples; "
+            f"at most {MAX_SAMPLES:.0e} per record"
+        )
+    return int(round(n))

@@ -24,7 +24,7 @@ import numpy as np
 from scipy import signal
 
 from ..stage import AmplifierParams
-from ..validation import check_int_range, check_positive, check_range
+from ..validation import check_int_range, check_positive, check_range, check_sample_count
 
 KINDS = ("sine", "square", "chirp", "multisine", "step", "staircase")
 """Excitation kinds, in the order of the command's help."""
@@ -43,8 +43,7 @@ DEFAULTS = {
 
 def _time(rate_hz: float, duration: float) -> np.ndarray:
     fs = check_positive("rate", rate_hz)
-    d = check_positive("duration", duration)
-    n = int(round(d * fs))
+    n = check_sample_count("duration", duration, "rate", rate_hz)
     if n < 2:
         raise ValueError(f"duration = {duration:g} s at rate = {rate_hz:g} Hz gives {n} samples")
     return np.arange(n) / fs

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..control import PAPER_GAINS, FeedforwardParams
 from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
-from ..validation import check_choice, check_int_range, check_range
+from ..validation import check_choice, check_int_range, check_range, check_sample_count
 from .imaging import HeightMap, ImageAccumulator, grating
 from .platform import TwoAxisConfig, TwoAxisRunner, default_y_axis
 from .trajectories import ScanParams
@@ -284,6 +284,8 @@ def simulate_scan(
     fs = platform.sample_rate_hz
     dt = 1.0 / fs
     tail = max(delays) + 2e-3
+    check_sample_count("scan time (approach, settle lines, scan)",
+                       scan.scan_start + scan.scan_duration + tail, "sample_rate_hz", fs)
     n = int(math.ceil((scan.scan_start + scan.scan_duration + tail) * fs))
     t_all = np.arange(n) * dt
     xd_x, xd_y = scan.desired(t_all, center)
