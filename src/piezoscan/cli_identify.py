@@ -41,7 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="units of those columns: s|ms|us, V|mV|kV, m|mm|um|nm "
                              "(default from the header, else s,V,um)")
     parser.add_argument("--kind", choices=KINDS, default="hysteresis",
-                        help="what to fit (default hysteresis)")
+                        help="what to fit (default hysteresis). hysteresis: the displacement is "
+                        "read as the actuator's; measured at the stage instead, the parameters "
+                        "come out in stage units (kv = static gain of the stage, about 1.98 x "
+                        "eq. 9 for the paper's platform) and control the same loop")
     parser.add_argument("--out", required=True, metavar="MODEL.toml", help="model file to write")
     parser.add_argument("--model", metavar="BASE.toml",
                         help="model file supplying the part not fitted (default: the paper's)")
