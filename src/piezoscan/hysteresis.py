@@ -153,7 +153,7 @@ def dh_du(p: np.ndarray, h: float, direction: float) -> float:
     return slope
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bouc_wen_step(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> float:
     """Advance the hysteresis by one zero-order-held sample of voltage ``u``.
 
@@ -195,13 +195,13 @@ def bouc_wen_step(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> float:
     return h_jump
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def actuator_displacement(p: np.ndarray, u: float, h: float) -> float:
     """Actuator displacement x_pa = kv u + x0 + h, m."""
     return p[P_KV] * u + p[P_X0] + h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def linearize(p_obs: np.ndarray, s_obs: np.ndarray, u: float) -> float:
     """Feedforward linearisation, eq (8): u_ff = u - h_hat / kv_hat."""
     return u - s_obs[S_H] / p_obs[P_KV]

@@ -159,7 +159,7 @@ class LoopConfig:
         return FeedforwardParams(gain=open_loop_gain(self))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def controller_chain_step(
     taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
     x_d, y, dt,
@@ -182,14 +182,14 @@ def controller_chain_step(
     return r, xm, u, u_a, saturated
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def actuator_drive(p_act, s_act, u_a, dt):
     """Actuator of one sample: (hysteresis h (m), stage drive v = x_pa / kv (V))."""
     h = bouc_wen_step(p_act, s_act, u_a, dt)
     return h, actuator_displacement(p_act, u_a, h) / p_act[P_KV]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f, dt):
     """Plant side of one sample: actuator then stage; returns the hysteresis h (m)."""
     h, v = actuator_drive(p_act, s_act, u_a, dt)
@@ -214,7 +214,7 @@ def run_kernel(
         record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
     """Write sample ``k`` of a run into row ``k`` of ``out`` (columns of SIGNALS[2:])."""
     out[k, 0] = r

@@ -560,7 +560,7 @@ def taps_residual_vibration(
 # --------------------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def fir_step(taps: np.ndarray, buffer: np.ndarray, x: float) -> float:
     """One sample of a shift-register FIR filter (compiled with numba).
 

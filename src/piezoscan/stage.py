@@ -162,7 +162,7 @@ def zoh(A: np.ndarray, B: np.ndarray, sample_time: float) -> tuple[np.ndarray, n
     return np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def second_order_step(Ad: np.ndarray, Bd: np.ndarray, s: np.ndarray, v: float, f: float) -> float:
     """Advance a discretised second-order axis by one sample; return X before the update.
 
@@ -259,7 +259,7 @@ class AmplifierParams:
         return np.array([self.u_min, self.u_max, self.lsb])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def amplifier_step(p: np.ndarray, u: float) -> tuple[float, bool]:
     """Limit and quantise the command; return (applied voltage, saturated)."""
     saturated = False
@@ -357,7 +357,7 @@ class SensorParams:
         return np.random.default_rng(self.seed).standard_normal(n) * self.noise_rms
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sensor_step(p: np.ndarray, s: np.ndarray, x: float, noise: float) -> float:
     """Measure position ``x`` (m) with additive ``noise`` (m); return the reading y (m).
 

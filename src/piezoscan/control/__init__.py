@@ -17,7 +17,7 @@ MODES = {"open": 0, "pid": 1, "rmrac": 2}
 OPEN, PID_MODE, RMRAC_MODE = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def controller_step(mode: int, p, s, r: float, xm: float, xm_dot: float, y: float, dt: float):
     """Output (V) of the controller ``mode`` (see :data:`MODES`) for one sample."""
     if mode == RMRAC_MODE:
@@ -27,7 +27,7 @@ def controller_step(mode: int, p, s, r: float, xm: float, xm_dot: float, y: floa
     return feedforward_step(p, r)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def report_saturation(mode: int, p, s, saturated: bool, u_applied: float, dt: float) -> None:
     """Tell the controller what the amplifier did with its output.
 

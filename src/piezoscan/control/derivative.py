@@ -16,7 +16,7 @@ S_PREV, S_DERIV = 0, 1
 __all__ = ["filtered_difference_step", "lowpass_alpha", "S_PREV", "S_DERIV"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def filtered_difference_step(alpha: float, s, i: int, x: float, dt: float) -> float:
     """Backward difference (x - x_prev) / dt through a first-order low-pass of pole ``alpha``.
 

@@ -31,7 +31,7 @@ class FeedforwardParams:
         return np.array([self.gain])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def feedforward_step(p, r: float) -> float:
     """Open-loop output u = gain * r, V."""
     return p[0] * r

@@ -102,7 +102,7 @@ class PIDParams:
         return s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pid_step(p, s, x_ref: float, y: float, dt: float) -> float:
     """One sample of the PID; returns the limited output (V). ``s`` is updated in place."""
     e = p[P_SCALE] * (x_ref - y)
@@ -116,7 +116,7 @@ def pid_step(p, s, x_ref: float, y: float, dt: float) -> float:
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pid_track(p, s, u_applied: float, dt: float) -> None:
     """Back-calculate the integral toward the output actually applied (V).
 

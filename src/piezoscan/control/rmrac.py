@@ -135,7 +135,7 @@ def lyapunov_p(reference: StageParams, q: tuple[float, float]) -> np.ndarray:
     return P
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rmrac_step(p, s, r: float, xm: float, xm_dot: float, y: float, dt: float) -> float:
     """One sample of the RMRA law; returns the control voltage u (V).
 
