@@ -252,11 +252,12 @@ def test_model_file_supplies_actuator_and_stage(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "piezoscan.identify.model_file", fake)
     (tmp_path / "m.toml").write_text("")
     (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n'
-                                     "[actuator]\nsubsteps = 16\n")
+                                     "[actuator]\nsubsteps = 32\nmax_substep_v = 0.5\n")
     sc = load_scenario(tmp_path / "s.toml")
     assert seen == [tmp_path / "m.toml"]
     assert sc.config.stage == stage
-    assert sc.config.actuator == BoucWenParams(kv=1.3e-7, A=4.2e-8, substeps=16)
+    assert sc.config.actuator == BoucWenParams(kv=1.3e-7, A=4.2e-8, substeps=32,
+                                               max_substep_v=0.5)
     assert sc.model_metadata == {"description": "fake"}
 
     (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n[stage]\na0 = 1e7\n')

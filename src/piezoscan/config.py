@@ -288,8 +288,10 @@ _BOUC_WEN_KEYS = {
     "x0_um": _ANY,
     "delta_form": _Choice(DELTA_FORMS),
     "substeps": _Integer(1, 64),
+    "max_substep_v": _POS,
 }
 _MISMATCH_KEYS = ("kv", "A", "beta", "gamma", "n", "delta")
+_INTEGRATION_KEYS = ("substeps", "max_substep_v")
 
 STAGE_FORMS: dict[str, tuple[str, ...]] = {
     "coefficients": ("a0", "a1", "b0", "b1"),
@@ -1033,18 +1035,19 @@ def parse_scenario(
     metadata = None
     if "file" in sec["model"]:
         for name in ("stage", "actuator"):
-            extra = [k for k in sec[name] if not (name == "actuator" and k == "substeps")]
+            extra = [k for k in sec[name]
+                     if not (name == "actuator" and k in _INTEGRATION_KEYS)]
             if extra:
                 key = f"{name}.{extra[0]}"
                 raise ctx.error(
                     f"{key} conflicts with model.file, which gives the stage and actuator; "
-                    "allowed beside it: actuator.substeps",
+                    "allowed beside it: actuator.substeps, actuator.max_substep_v",
                     key,
                 )
         actuator, stage, metadata = _model(ctx, checked)
-        if "substeps" in sec["actuator"]:
-            actuator = _build(ctx, "actuator", replace, actuator,
-                              substeps=sec["actuator"]["substeps"])
+        integration = {k: v for k, v in sec["actuator"].items() if k in _INTEGRATION_KEYS}
+        if integration:
+            actuator = _build(ctx, "actuator", replace, actuator, **integration)
     else:
         stage = _stage(ctx, sec["stage"])
         actuator = _build(ctx, "actuator", BoucWenParams, **_bouc_wen_kwargs(sec["actuator"]))

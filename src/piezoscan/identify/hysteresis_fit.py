@@ -247,7 +247,7 @@ def fit_hysteresis(
     warmup: float = 0.0,
     global_budget: int = 12,
     decimate_to: int = 1000,
-    substeps: int = 4,
+    substeps: int = BoucWenParams.substeps,
     initial: BoucWenParams | None = None,
     min_voltage_span: float = 10.0,
 ) -> HysteresisFit:
@@ -272,7 +272,7 @@ def fit_hysteresis(
         Samples the global search uses (every k-th sample); the first local pass uses four
         times as many, the last one the whole record.
     substeps : int
-        RK4 sub-steps of the model along each voltage jump.
+        Most RK4 sub-steps of the model along one voltage jump (see ``BoucWenParams``).
     initial : BoucWenParams, optional
         Starting point for the local search instead of the global search's best.
     min_voltage_span : float

@@ -15,7 +15,8 @@ Layout (every number SI; the units tables say so and are checked on reading)::
     n = 1.055
     delta = 2.1e-08                     # m/(V s) printed form, m/V rate form
     delta_form = "voltage"
-    substeps = 4
+    substeps = 16
+    max_substep_v = 1.0
     [actuator.units]  ...
 
     [stage]                             # eq (41): X'' + a1 X' + a0 X = b0 v + b1 f
@@ -165,14 +166,17 @@ def parse_model(doc: dict, name: str = "<model>") -> tuple[BoucWenParams, StageP
     ver = r.typed(doc, "version", int, "")
     if ver != VERSION:
         raise r.fail("version", f"version {ver} is not supported (this piezoscan reads {VERSION})")
-    a = r.table(doc, "actuator", (*ACTUATOR_UNITS, "delta_form", "substeps", "units"), "")
+    a = r.table(doc, "actuator",
+                (*ACTUATOR_UNITS, "delta_form", "substeps", "max_substep_v", "units"), "")
     form = r.typed(a, "delta_form", str, "actuator.", default="voltage")
     if form not in DELTA_FORMS:
         raise r.fail("actuator.delta_form", f"{form!r} is not one of {', '.join(DELTA_FORMS)}")
     r.units(a, {**ACTUATOR_UNITS, "delta": _DELTA_UNIT[form]}, "actuator.")
     akw = {k: r.number(a, k, "actuator.") for k in ACTUATOR_UNITS}
     akw["delta_form"] = form
-    akw["substeps"] = r.typed(a, "substeps", int, "actuator.", default=4)
+    akw["substeps"] = r.typed(a, "substeps", int, "actuator.", default=BoucWenParams.substeps)
+    if "max_substep_v" in a:
+        akw["max_substep_v"] = r.number(a, "max_substep_v", "actuator.")
     actuator = r.params(BoucWenParams, akw, "actuator.")
     s = r.table(doc, "stage", (*STAGE_UNITS, "units", "modal"), "")
     r.units(s, STAGE_UNITS, "stage.")
@@ -233,6 +237,7 @@ def model_document(
     a = {k: float(getattr(actuator, k)) for k in ACTUATOR_UNITS}
     a["delta_form"] = actuator.delta_form
     a["substeps"] = int(actuator.substeps)
+    a["max_substep_v"] = float(actuator.max_substep_v)
     a["units"] = {**ACTUATOR_UNITS, "delta": _DELTA_UNIT[actuator.delta_form]}
     doc["actuator"] = a
     s = {k: float(getattr(stage, k)) for k in STAGE_UNITS}
