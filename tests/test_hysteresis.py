@@ -92,28 +92,45 @@ def _ode_run(form: str, t: np.ndarray) -> np.ndarray:
 
 
 # Achieved (measured) max |h_kernel - h_ode| over the run, vs the 2.54 um bound of h. The
-# voltage moves by at most 0.063 V a sample here, so the default (max_substep_v = 1 V) takes
-# one RK4 sub-step per sample; smaller max_substep_v forces 4 and 16 sub-steps:
+# voltage moves by at most 0.063 V a sample here, so the default (max_substep_v = 0.25 V) takes
+# one midpoint sub-step per sample; smaller max_substep_v forces 4 and 128 sub-steps:
 #   printed form: 4.1e-11 m, whatever the sub-steps: it is the hold's rectangle rule,
 #     delta * u_k * dt = 2.1e-11 m at 100 V (the kernel's state after sample k already holds
 #     the creep of [t_k, t_k+1]), doubled where h crosses zero.
-#   rate form, 1 sub-step: 6.1e-10 m; 4 sub-steps: 1.8e-10 m (RK4 stepping over the sgn(h)
-#     jump of the slope where h crosses zero); 32 at the steepest sample: < 3e-11 m.
+#   rate form, 1 sub-step: 1.0e-9 m; 4 sub-steps: 3.3e-10 m; 128: 8.7e-12 m. The error comes
+#     from stepping over the sgn(h) jump of the slope where h crosses zero (first order there).
 @pytest.mark.parametrize(
     ("form", "max_substep_v", "tol"),
-    [("voltage", 1.0, 1e-10), ("rate", 1.0, 1e-9), ("rate", 0.063 / 4, 5e-10),
-     ("rate", 0.063 / 32, 3e-11)],
+    [("voltage", 0.25, 1e-10), ("rate", 0.25, 2e-9), ("rate", 0.063 / 4, 5e-10),
+     ("rate", 0.063 / 128, 2e-11)],
 )
 def test_bouc_wen_kernel_matches_solve_ivp_for_smooth_input(form, max_substep_v, tol):
     t = _sample_times()
     u = _u(t)
-    params = BoucWenParams(delta_form=form, substeps=64, max_substep_v=max_substep_v)
+    params = BoucWenParams(delta_form=form, substeps=1024, max_substep_v=max_substep_v)
     _, h_kernel = _kernel_run(params, u)
     h_ode = _ode_run(form, t)
     err = np.max(np.abs(h_kernel - h_ode))
     assert err < tol
     # The comparison is meaningful: h spans a good part of its bound.
     assert np.max(np.abs(h_ode)) > 1e-6
+
+
+def test_a_100v_jump_matches_solve_ivp_in_the_voltage_domain():
+    # The rate-independent part of the model along a voltage jump, integrated exactly: the
+    # default sub-steps (256 of 0.39 V, midpoint rule) land within 2e-11 m (measured 5.9e-12 m).
+    from scipy.integrate import solve_ivp
+
+    def slope(_u, h):
+        ah = abs(h[0])
+        return [A - BETA * ah ** (N_EXP - 1.0) * h[0] - GAMMA * ah**N_EXP]
+
+    exact = solve_ivp(slope, (0.0, 100.0), [0.0], rtol=1e-12, atol=1e-18).y[0, -1]
+    act = Actuator(BoucWenParams(), sample_time=2e-5)
+    act.step(100.0)
+    h_after_jump = act.state[0] - DELTA * 100.0 * 2e-5  # the printed term over the hold
+    assert abs(h_after_jump - exact) < 2e-11
+    assert exact > 1e-6
 
 
 def test_paper_input_gives_checked_stroke_and_loop_width():
@@ -261,7 +278,7 @@ def test_linearizer_subtracts_observed_hysteresis():
         ({"delta_form": "dot"}, "delta_form"),
         ({"substeps": 0}, "substeps"),
         ({"substeps": 2.5}, "substeps"),
-        ({"substeps": 65}, "substeps"),
+        ({"substeps": 1025}, "substeps"),
     ],
 )
 def test_bad_bouc_wen_parameters_raise_naming_the_parameter(kwargs, name):

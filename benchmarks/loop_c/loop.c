@@ -3,7 +3,7 @@
  *
  * An independent re-implementation of piezoscan.loop.run_kernel (same algorithm, same order of
  * operations, double precision): sensor, shaper (FIR), reference model, controller (open /
- * PID / RMRAC), linearizer, amplifier, observer, actuator (asymmetric Bouc-Wen, RK4 sub-steps
+ * PID / RMRAC), linearizer, amplifier, observer, actuator (asymmetric Bouc-Wen, midpoint sub-steps
  * along the voltage jump, then the hold), stage (exact ZOH). Every arithmetic expression keeps
  * the evaluation order of the Python kernels so that, compiled without -ffast-math, it gives
  * the same signals bit for bit on the same machine.
@@ -60,12 +60,9 @@ static double bouc_wen_step(const double *p, double *s, double u, double dt)
         if (m > (int)p[P_SUBSTEPS]) m = (int)p[P_SUBSTEPS];
         double step = du / m;
         double d = sgn(du);
-        for (int i = 0; i < m; i++) {
+        for (int i = 0; i < m; i++) {  /* explicit midpoint rule */
             double k1 = dh_du(p, h, d);
-            double k2 = dh_du(p, h + 0.5 * step * k1, d);
-            double k3 = dh_du(p, h + 0.5 * step * k2, d);
-            double k4 = dh_du(p, h + step * k3, d);
-            h += step * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0;
+            h += step * dh_du(p, h + 0.5 * step * k1, d);
         }
     }
     double h_jump = h;

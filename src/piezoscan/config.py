@@ -287,7 +287,7 @@ _BOUC_WEN_KEYS = {
     "delta": _ANY,
     "x0_um": _ANY,
     "delta_form": _Choice(DELTA_FORMS),
-    "substeps": _Integer(1, 64),
+    "substeps": _Integer(1, 1024),
     "max_substep_v": _POS,
 }
 _MISMATCH_KEYS = ("kv", "A", "beta", "gamma", "n", "delta")

@@ -272,7 +272,7 @@ def fit_hysteresis(
         Samples the global search uses (every k-th sample); the first local pass uses four
         times as many, the last one the whole record.
     substeps : int
-        Most RK4 sub-steps of the model along one voltage jump (see ``BoucWenParams``).
+        Most sub-steps of the model along one voltage jump (see ``BoucWenParams``).
     initial : BoucWenParams, optional
         Starting point for the local search instead of the global search's best.
     min_voltage_span : float

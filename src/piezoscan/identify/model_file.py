@@ -15,8 +15,8 @@ Layout (every number SI; the units tables say so and are checked on reading)::
     n = 1.055
     delta = 2.1e-08                     # m/(V s) printed form, m/V rate form
     delta_form = "voltage"
-    substeps = 16
-    max_substep_v = 1.0
+    substeps = 256
+    max_substep_v = 0.25
     [actuator.units]  ...
 
     [stage]                             # eq (41): X'' + a1 X' + a0 X = b0 v + b1 f
