@@ -270,7 +270,7 @@ def amplifier_step(p: np.ndarray, u: float) -> tuple[float, bool]:
         u = p[0]
         saturated = True
     if p[2] > 0.0:
-        u = p[0] + np.round((u - p[0]) / p[2]) * p[2]
+        u = p[0] + np.rint((u - p[0]) / p[2]) * p[2]
     return u, saturated
 
 
@@ -370,7 +370,7 @@ def sensor_step(p: np.ndarray, s: np.ndarray, x: float, noise: float) -> float:
     elif y < p[2]:
         y = p[2]
     if p[1] > 0.0:
-        y = p[2] + np.round((y - p[2]) / p[1]) * p[1]
+        y = p[2] + np.rint((y - p[2]) / p[1]) * p[1]
     if p[4] > 0.0:
         y, s[1] = s[1], y
     return y
