@@ -40,22 +40,16 @@ def run(args: argparse.Namespace) -> int:
     if json_path.is_dir():
         raise ValueError(f"--json {json_path} is a folder; give a file name")
 
-    steps = 2 + len(paper.EXPERIMENTS) + 1
+    steps = 1 + len(paper.EXPERIMENTS) + 2
     bar = Progress(steps, enabled=not args.quiet)
     t0 = time.perf_counter()
-    bar.advance("compiling and running the open loop")
-    ol = paper.run_open_loop(setup)
-    table = {}
-    for name, exp in paper.EXPERIMENTS.items():
-        bar.advance(f"closed loop: {exp.title}")
-        table[name] = paper.run_experiment(name, setup)
+    ol, table = paper.reproduce(setup, progress=bar.advance)
     rep = paper.report(setup, ol, table)
     rep["elapsed_s"] = time.perf_counter() - t0
 
     bar.advance("figures")
     figures = {
-        "fig02_03_07_08_hysteresis.png": plots.hysteresis_loops(ol, setup.actuator.kv,
-                                                                setup.actuator.x0),
+        "fig02_03_07_08_hysteresis.png": plots.hysteresis_loops(ol, setup.actuator.kv),
         "fig04_05_residual_vibration.png": plots.residual_vibration(ol),
         "fig14_triangle_sine.png": plots.experiment(table["triangle_sine"]),
         "fig15_square.png": plots.experiment(table["square"]),

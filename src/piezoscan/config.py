@@ -53,6 +53,7 @@ from .loop import SHAPER_NAMES, LoopConfig, LoopResult, open_loop_gain, simulate
 from .metrics import window as time_window
 from .references import multisine, sine, square, square_edges, time_vector, triangle
 from .stage import AmplifierParams, SensorParams, StageParams
+from .validation import interval_text
 
 __all__ = [
     "ScenarioError",
@@ -151,9 +152,7 @@ class _Number:
             return f"a number {'>' if self.low_open else '>='} {lo:g}"
         if lo == -math.inf:
             return f"a number {'<' if self.high_open else '<='} {hi:g}"
-        lb = "(" if self.low_open else "["
-        hb = ")" if self.high_open else "]"
-        return f"a number in {lb}{lo:g}, {hi:g}{hb}"
+        return f"a number in {interval_text(lo, hi, self.low_open, self.high_open)}"
 
     def check(self, value: object) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):

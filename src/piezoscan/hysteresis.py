@@ -196,7 +196,7 @@ def bouc_wen_step(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> float:
 
 @njit(cache=True, inline="always")
 def actuator_displacement(p: np.ndarray, u: float, h: float) -> float:
-    """Actuator displacement x_pa = kv u + x0 + h, m."""
+    """Actuator displacement x_pa = kv u + x0 + h, m (scalars, or arrays from Python)."""
     return p[P_KV] * u + p[P_X0] + h
 
 
@@ -222,7 +222,21 @@ def simulate_hysteresis(p: np.ndarray, u: np.ndarray, dt: float, h0: float) -> n
     return out
 
 
-class Actuator:
+class _BoucWenBlock:
+    """State and parameters shared by :class:`Actuator` and :class:`Linearizer`."""
+
+    def __init__(self, params: BoucWenParams | None = None, sample_time: float = 2e-5) -> None:
+        self.params = params or BoucWenParams()
+        self.sample_time = check_positive("sample_time", sample_time)
+        self._p = self.params.as_array()
+        self.state = np.zeros(2)
+
+    def _rest(self, h_name: str, h: float, u: float) -> None:
+        self.state[S_H] = check_finite(h_name, h)
+        self.state[S_U] = check_finite("u", u)
+
+
+class Actuator(_BoucWenBlock):
     """Piezo actuator with asymmetric Bouc-Wen hysteresis, one sample at a time.
 
     Parameters
@@ -238,16 +252,9 @@ class Actuator:
     >>> x = act.step(10.0)   # displacement (m) after the voltage jumps to 10 V
     """
 
-    def __init__(self, params: BoucWenParams | None = None, sample_time: float = 2e-5) -> None:
-        self.params = params or BoucWenParams()
-        self.sample_time = check_positive("sample_time", sample_time)
-        self._p = self.params.as_array()
-        self.state = np.zeros(2)
-
     def reset(self, h: float = 0.0, u: float = 0.0) -> None:
         """Set the hysteresis displacement ``h`` (m) and the voltage at rest ``u`` (V)."""
-        self.state[S_H] = check_finite("h", h)
-        self.state[S_U] = check_finite("u", u)
+        self._rest("h", h, u)
 
     @property
     def h(self) -> float:
@@ -268,10 +275,10 @@ class Actuator:
         h = simulate_hysteresis(
             self._p, np.concatenate(([self.state[S_U]], u)), self.sample_time, self.state[S_H]
         )[1:]
-        return self.params.kv * u + self.params.x0 + h
+        return actuator_displacement(self._p, u, h)
 
 
-class Linearizer:
+class Linearizer(_BoucWenBlock):
     """Hysteresis observer (eq. 7) and feedforward linearizer (eq. 8).
 
     Parameters
@@ -287,16 +294,9 @@ class Linearizer:
     :meth:`observe` with the voltage actually applied (after the amplifier's limits and DAC).
     """
 
-    def __init__(self, params: BoucWenParams | None = None, sample_time: float = 2e-5) -> None:
-        self.params = params or BoucWenParams()
-        self.sample_time = check_positive("sample_time", sample_time)
-        self._p = self.params.as_array()
-        self.state = np.zeros(2)
-
     def reset(self, h_hat: float = 0.0, u: float = 0.0) -> None:
         """Set the observed hysteresis ``h_hat`` (m) and the applied voltage at rest (V)."""
-        self.state[S_H] = check_finite("h_hat", h_hat)
-        self.state[S_U] = check_finite("u", u)
+        self._rest("h_hat", h_hat, u)
 
     @property
     def h_hat(self) -> float:

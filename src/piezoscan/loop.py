@@ -30,7 +30,7 @@ from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
 from .hysteresis import P_KV, BoucWenParams, actuator_displacement, bouc_wen_step, linearize
-from .shaping import InputShaper, design, digitize, fir_step
+from .shaping import SHAPERS, InputShaper, design, digitize, fir_step
 from .stage import (
     AmplifierParams,
     SensorParams,
@@ -42,7 +42,7 @@ from .stage import (
 )
 from .validation import check_choice, check_positive
 
-SHAPER_NAMES = ("none", "zv", "zvd", "zvdd", "ei")
+SHAPER_NAMES = ("none", *SHAPERS)
 SIGNALS = (
     "t",
     "x_d",

@@ -23,7 +23,7 @@ import numpy as np
 from . import metrics, shaping
 from . import references as ref
 from .control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
-from .hysteresis import BoucWenParams
+from .hysteresis import BoucWenParams, actuator_displacement
 from .loop import LoopConfig, LoopResult, simulate
 from .stage import AmplifierParams, SensorParams, StageParams
 
@@ -254,6 +254,8 @@ class OpenLoopResult:
 
     sine_raw: LoopResult
     sine_linearized: LoopResult
+    x_pa_raw: np.ndarray
+    x_pa_linearized: np.ndarray
     square_unshaped: LoopResult
     square_shaped: LoopResult
     period_mask: np.ndarray
@@ -279,12 +281,12 @@ def run_open_loop(setup: PaperSetup | None = None) -> OpenLoopResult:
     lin = _voltage_run(setup, v_sine, shaper="none", linearize=True)
     last = metrics.window(t, 0.2, 0.3)
 
-    def pa(res: LoopResult) -> np.ndarray:
-        return setup.actuator.kv * res.u_a + setup.actuator.x0 + res.h
-
+    p_act = setup.actuator.as_array()
+    x_raw = actuator_displacement(p_act, raw.u_a, raw.h)
+    x_lin = actuator_displacement(p_act, lin.u_a, lin.h)
     widths = {
-        "raw": 100.0 * metrics.loop_width(raw.u[last], pa(raw)[last]),
-        "linearized": 100.0 * metrics.loop_width(lin.u[last], pa(lin)[last]),
+        "raw": 100.0 * metrics.loop_width(raw.u[last], x_raw[last]),
+        "linearized": 100.0 * metrics.loop_width(lin.u[last], x_lin[last]),
     }
     platform = 100.0 * metrics.loop_width(raw.u[last], raw.x[last])
 
@@ -298,7 +300,8 @@ def run_open_loop(setup: PaperSetup | None = None) -> OpenLoopResult:
         "unshaped_um": metrics.residual_vibration_amplitude(tq, unshaped.x, *win) / UM,
         "shaped_um": metrics.residual_vibration_amplitude(tq, shaped.x, *win) / UM,
     }
-    return OpenLoopResult(raw, lin, unshaped, shaped, last, widths, platform, vib, win)
+    return OpenLoopResult(raw, lin, x_raw, x_lin, unshaped, shaped, last, widths, platform, vib,
+                          win)
 
 
 def shaper_report(setup: PaperSetup) -> dict:
@@ -332,7 +335,7 @@ def reproduce(setup: PaperSetup | None = None, progress: Callable[[str], None] |
     """Run every experiment; return (open-loop result, {name: ExperimentResult})."""
     setup = setup or PaperSetup()
     say = progress or (lambda msg: None)
-    say("open loop: hysteresis and residual vibration")
+    say("open loop: hysteresis and residual vibration (the first run compiles)")
     ol = run_open_loop(setup)
     table = {}
     for name, exp in EXPERIMENTS.items():

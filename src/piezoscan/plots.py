@@ -22,7 +22,7 @@ COLORS = {"ref": "0.2", "rmrac": "tab:blue", "pid": "tab:red", "raw": "tab:orang
           "lin": "tab:green"}
 
 
-def hysteresis_loops(ol: OpenLoopResult, kv: float, x0: float = 0.0) -> plt.Figure:
+def hysteresis_loops(ol: OpenLoopResult, kv: float) -> plt.Figure:
     """Figs. 2-3 and 7-8: the 10 Hz voltage and the actuator loop without and with linearisation."""
     fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4.2))
     m = ol.period_mask
@@ -31,10 +31,9 @@ def hysteresis_loops(ol: OpenLoopResult, kv: float, x0: float = 0.0) -> plt.Figu
     a0.set_xlabel("time (ms)")
     a0.set_ylabel("command voltage u (V)")
     a0.set_title("Fig. 2: 10 Hz sinusoidal voltage")
-    for res, key, label in ((raw, "raw", "without linearisation"),
-                            (lin, "linearized", "with linearisation")):
-        x_pa = (kv * res.u_a + x0 + res.h) * UM
-        a1.plot(res.u[m], x_pa[m], color=COLORS["raw" if key == "raw" else "lin"],
+    for res, x_pa, key, label in ((raw, ol.x_pa_raw, "raw", "without linearisation"),
+                                  (lin, ol.x_pa_linearized, "linearized", "with linearisation")):
+        a1.plot(res.u[m], x_pa[m] * UM, color=COLORS["raw" if key == "raw" else "lin"],
                 label=f"{label}: loop width {ol.loop_width_pct[key]:.2f} % of span")
     a1.plot(raw.u[m], kv * raw.u[m] * UM, "k:", lw=1, label="kv u (linear part)")
     a1.set_xlabel("command voltage u (V)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .validation import check_finite, check_positive, check_sample_count
+from .validation import check_ordered, check_positive, check_sample_count
 
 
 def time_vector(duration: float, sample_rate_hz: float) -> np.ndarray:
@@ -19,11 +19,7 @@ def time_vector(duration: float, sample_rate_hz: float) -> np.ndarray:
 
 
 def _levels(low: float, high: float) -> tuple[float, float]:
-    lo = check_finite("low", low)
-    hi = check_finite("high", high)
-    if hi <= lo:
-        raise ValueError(f"high = {high!r} must be greater than low = {low!r}")
-    return lo, hi
+    return check_ordered("low", low, "high", high)
 
 
 def triangle(t: np.ndarray, frequency_hz: float, low: float, high: float) -> np.ndarray:

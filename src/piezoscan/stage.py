@@ -20,7 +20,7 @@ import scipy.linalg
 from numba import njit
 
 from .filters import lowpass_alpha
-from .validation import check_finite, check_int_range, check_positive, check_range
+from .validation import check_finite, check_int_range, check_ordered, check_positive, check_range
 
 
 @dataclass(frozen=True)
@@ -241,10 +241,7 @@ class AmplifierParams:
     dac_bits: int = 16
 
     def __post_init__(self) -> None:
-        check_finite("u_min", self.u_min)
-        check_finite("u_max", self.u_max)
-        if self.u_max <= self.u_min:
-            raise ValueError(f"u_max = {self.u_max:g} must be greater than u_min = {self.u_min:g}")
+        check_ordered("u_min", self.u_min, "u_max", self.u_max)
         check_int_range("dac_bits", self.dac_bits, 0, 32)
 
     @property
@@ -328,13 +325,7 @@ class SensorParams:
         check_range("noise_rms", self.noise_rms, 0.0)
         check_range("bandwidth_hz", self.bandwidth_hz, 0.0)
         check_int_range("adc_bits", self.adc_bits, 0, 32)
-        check_finite("range_min", self.range_min)
-        check_finite("range_max", self.range_max)
-        if self.range_max <= self.range_min:
-            raise ValueError(
-                f"range_max = {self.range_max:g} must be greater than range_min = "
-                f"{self.range_min:g}"
-            )
+        check_ordered("range_min", self.range_min, "range_max", self.range_max)
         check_int_range("delay_samples", self.delay_samples, 0, 1)
         check_int_range("seed", self.seed, 0, 2**63 - 1)
 

@@ -65,10 +65,25 @@ def check_range(
     bad_low = v <= low if low_open else v < low
     bad_high = v >= high if high_open else v > high
     if bad_low or bad_high:
-        lb = "(" if low_open else "["
-        hb = ")" if high_open else "]"
-        raise ValueError(f"{name} = {value!r} is outside {lb}{low:g}, {high:g}{hb}")
+        raise ValueError(f"{name} = {value!r} is outside "
+                         f"{interval_text(low, high, low_open, high_open)}")
     return v
+
+
+def interval_text(low: float, high: float, low_open: bool = False, high_open: bool = False) -> str:
+    """An interval as people write it: ``[0, 1)``, ``(0, inf]``."""
+    lb = "(" if low_open else "["
+    hb = ")" if high_open else "]"
+    return f"{lb}{low:g}, {high:g}{hb}"
+
+
+def check_ordered(low_name: str, low: float, high_name: str, high: float) -> tuple[float, float]:
+    """Return ``(low, high)`` if both are finite and ``high > low``, else raise ``ValueError``."""
+    lo = check_finite(low_name, low)
+    hi = check_finite(high_name, high)
+    if hi <= lo:
+        raise ValueError(f"{high_name} = {high:g} must be greater than {low_name} = {low:g}")
+    return lo, hi
 
 
 def check_positive(name: str, value: float) -> float:

@@ -12,9 +12,9 @@ from .feedforward import FeedforwardParams, feedforward_step
 from .pid import PID, PIDParams, pid_step, pid_track
 from .rmrac import PAPER_GAINS, RMRAC, S_SAT, RMRACParams, paper_reference_model, rmrac_step
 
-MODES = {"open": 0, "pid": 1, "rmrac": 2}
-"""Controller names and their codes in the compiled loop."""
 OPEN, PID_MODE, RMRAC_MODE = 0, 1, 2
+MODES = {"open": OPEN, "pid": PID_MODE, "rmrac": RMRAC_MODE}
+"""Controller names and their codes in the compiled loop."""
 
 
 @njit(cache=True, inline="always")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..validation import check_finite, check_positive, check_range
+from ..validation import check_ordered, check_positive, check_range
 from .derivative import filtered_difference_step, lowpass_alpha
 
 # Parameter vector layout.
@@ -64,10 +64,7 @@ class PIDParams:
         check_range("ki", self.ki, 0.0)
         check_range("kd", self.kd, 0.0)
         check_positive("error_scale", self.error_scale)
-        check_finite("u_min", self.u_min)
-        check_finite("u_max", self.u_max)
-        if self.u_max <= self.u_min:
-            raise ValueError(f"u_max = {self.u_max:g} must be greater than u_min = {self.u_min:g}")
+        check_ordered("u_min", self.u_min, "u_max", self.u_max)
         if self.tracking_time is not None:
             check_positive("tracking_time", self.tracking_time)
         check_range("derivative_cutoff_hz", self.derivative_cutoff_hz, 0.0)

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
-from ..hysteresis import DELTA_FORMS, BoucWenParams, simulate_hysteresis
+from ..hysteresis import DELTA_FORMS, BoucWenParams, actuator_displacement, simulate_hysteresis
 from ..metrics import loop_width
 from ..validation import check_choice
 from .data import Record, validate
@@ -368,7 +368,7 @@ def _report(prob: _Problem, q: np.ndarray, rec: Record, seed: int, warmup: float
         if reasons:
             flagged.append(f"{name}: " + "; ".join(reasons))
     params = prob.params(q)
-    x_fit = params.kv * prob.u + params.x0 + prob.h(q)
+    x_fit = actuator_displacement(params.as_array(), prob.u, prob.h(q))
     res = (rec.x - x_fit)[prob.mask]
     rmse = float(np.sqrt(np.mean(res**2)))
     lw_m, lw_f = _loop_widths(rec, x_fit)
