@@ -25,9 +25,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .control import MODES, RMRAC_MODE, controller_step, report_saturation
+from .control.dispatch import controller_step, report_saturation
 from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams
+from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
 from .hysteresis import P_KV, BoucWenParams, actuator_displacement, bouc_wen_step, linearize
 from .shaping import SHAPERS, InputShaper, design, digitize, fir_step

@@ -9,31 +9,27 @@
 - :mod:`.plots` draws data against fit.
 """
 
-from .data import Record, from_arrays, read_record, validate
-from .excitation import generate, write_csv
-from .hysteresis_fit import HysteresisFit, fit_hysteresis, hysteresis_record
-from .model_file import load_model, save_model
-from .simulated import IdentifiedModel, identify_from_simulation, rig_record
-from .stage_fit import StageFit, estimate_frf, fit_frf, fit_step, stage_input
+from .._lazy import lazy_exports
 
-__all__ = [
-    "Record",
-    "from_arrays",
-    "read_record",
-    "validate",
-    "generate",
-    "write_csv",
-    "HysteresisFit",
-    "fit_hysteresis",
-    "hysteresis_record",
-    "StageFit",
-    "fit_step",
-    "fit_frf",
-    "estimate_frf",
-    "stage_input",
-    "load_model",
-    "save_model",
-    "IdentifiedModel",
-    "identify_from_simulation",
-    "rig_record",
-]
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "Record": ".data",
+    "from_arrays": ".data",
+    "read_record": ".data",
+    "validate": ".data",
+    "generate": ".excitation",
+    "write_csv": ".excitation",
+    "HysteresisFit": ".hysteresis_fit",
+    "fit_hysteresis": ".hysteresis_fit",
+    "hysteresis_record": ".hysteresis_fit",
+    "load_model": ".model_file",
+    "save_model": ".model_file",
+    "IdentifiedModel": ".simulated",
+    "identify_from_simulation": ".simulated",
+    "rig_record": ".simulated",
+    "StageFit": ".stage_fit",
+    "estimate_frf": ".stage_fit",
+    "fit_frf": ".stage_fit",
+    "fit_step": ".stage_fit",
+    "stage_input": ".stage_fit",
+})
+__all__ = __dir__()

@@ -21,48 +21,29 @@ Examples
 >>> table = summary(res, pitch_um=3.0)
 """
 
-from .imaging import HeightMap, grating, load_height_map
-from .metrics import (
-    distortion,
-    grating_pitch,
-    image_shift,
-    line_shifts,
-    rms_height_error,
-    summary,
-    trace_retrace_mismatch,
-)
-from .platform import TwoAxisConfig, TwoAxisRunner, simulate_two_axis
-from .scanner import (
-    ScanResult,
-    check_scan_voltage,
-    reference_delay,
-    scan_loop_config,
-    scan_platform,
-    simulate_scan,
-    stage_center,
-)
-from .trajectories import ScanParams
+from .._lazy import lazy_exports
 
-__all__ = [
-    "HeightMap",
-    "ScanParams",
-    "ScanResult",
-    "TwoAxisConfig",
-    "TwoAxisRunner",
-    "check_scan_voltage",
-    "distortion",
-    "grating",
-    "grating_pitch",
-    "image_shift",
-    "line_shifts",
-    "load_height_map",
-    "reference_delay",
-    "rms_height_error",
-    "scan_loop_config",
-    "scan_platform",
-    "simulate_scan",
-    "simulate_two_axis",
-    "stage_center",
-    "summary",
-    "trace_retrace_mismatch",
-]
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "HeightMap": ".imaging",
+    "grating": ".imaging",
+    "load_height_map": ".imaging",
+    "distortion": ".metrics",
+    "grating_pitch": ".metrics",
+    "image_shift": ".metrics",
+    "line_shifts": ".metrics",
+    "rms_height_error": ".metrics",
+    "summary": ".metrics",
+    "trace_retrace_mismatch": ".metrics",
+    "TwoAxisConfig": ".platform",
+    "TwoAxisRunner": ".platform",
+    "simulate_two_axis": ".platform",
+    "ScanResult": ".scanner",
+    "check_scan_voltage": ".scanner",
+    "reference_delay": ".scanner",
+    "scan_loop_config": ".scanner",
+    "scan_platform": ".scanner",
+    "simulate_scan": ".scanner",
+    "stage_center": ".scanner",
+    "ScanParams": ".trajectories",
+})
+__all__ = __dir__()

@@ -1,0 +1,1 @@
+"""Files in and out: scenario schema and reader, model files, records (CSV/NPZ), JSON."""
