@@ -17,7 +17,6 @@ from .hysteresis import DELTA_FORMS, BoucWenParams
 from .identify.data import parse_list, read_record
 from .identify.hysteresis_fit import PARAM_NAMES, PARAM_UNITS, fit_hysteresis
 from .identify.model_file import load_model, save_model
-from .identify.plots import plot_hysteresis_fit, plot_stage_fit
 from .identify.stage_fit import (
     STAGE_NAMES,
     STAGE_UNITS,
@@ -99,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         if fit.loop_width_measured is not None:
             lines.append(f"  loop width {100 * fit.loop_width_measured:.2f} % measured, "
                          f"{100 * fit.loop_width_fitted:.2f} % fitted")
-        plotter = plot_hysteresis_fit
+        plotter = "hysteresis_fit_figure"
     else:
         period = period_samples(rec.u) if args.kind == "frf" else None
         if args.through_actuator:
@@ -122,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
                      "not identified)")
         if args.kind == "frf":
             lines.append(f"  half-power check: zeta = {fit.first_guess['zeta_half_power']:.4f}")
-        plotter = plot_stage_fit
+        plotter = "stage_fit_figure"
     for p in fit.poorly_determined:
         lines.append(f"  poorly determined: {p}")
     replaced = ("hysteresis",) if args.kind == "hysteresis" else ("step", "frf")
@@ -132,7 +131,9 @@ def run(args: argparse.Namespace) -> int:
     lines.append(f"wrote {out}")
     if not args.no_plot:
         png = Path(args.plot) if args.plot else out.with_suffix(".png")
-        plotter(fit, png)
+        from . import plots
+
+        plots.save(getattr(plots, plotter)(fit), png)
         lines.append(f"wrote {png}")
     print("\n".join(lines))
     return 0

@@ -48,16 +48,8 @@ def run(args: argparse.Namespace) -> int:
     rep["elapsed_s"] = time.perf_counter() - t0
 
     bar.advance("figures")
-    figures = {
-        "fig02_03_07_08_hysteresis.png": plots.hysteresis_loops(ol, setup.actuator.kv),
-        "fig04_05_residual_vibration.png": plots.residual_vibration(ol),
-        "fig14_triangle_sine.png": plots.experiment(table["triangle_sine"]),
-        "fig15_square.png": plots.experiment(table["square"]),
-        "fig15_square_window.png": plots.square_window(rep),
-        "fig16_nonperiodic.png": plots.experiment(table["nonperiodic"]),
-        "table1.png": plots.table1(rep),
-    }
-    rep["figures"] = [str(plots.save(fig, out / name)) for name, fig in figures.items()]
+    figures = plots.paper_figures(setup.actuator.kv, ol, table, rep)
+    rep["figures"] = [str(p) for p in plots.save_figures(figures, out)]
     bar.advance("report")
     json_path.parent.mkdir(parents=True, exist_ok=True)
     json_path.write_text(json.dumps(rep, indent=2))

@@ -146,16 +146,10 @@ def run(args: argparse.Namespace) -> int:
         arrays[f"error_max_{d}"] = result.error_max[d]
     np.savez_compressed(out / "images.npz", **arrays)
     if not args.no_plots:
-        from .scan.plots import save_image_png, save_scan_figures
+        from .plots import save_figures, save_height_images, scan_figures
 
-        stack = np.concatenate([arrays["ideal"].ravel()]
-                               + [result.images[d].ravel() for d in result.directions])
-        stack = stack[np.isfinite(stack)]
-        lo, hi = (float(stack.min()), float(stack.max())) if stack.size else (0.0, 1.0)
-        save_image_png(arrays["ideal"], out / "image_ideal.png", vmin=lo, vmax=hi)
-        for d in result.directions:
-            save_image_png(result.images[d], out / f"image_{d}.png", vmin=lo, vmax=hi)
-        save_scan_figures(result, table, out)
+        save_height_images(result, out)
+        save_figures(scan_figures(result, table), out)
     _print(table, out)
     return 0
 

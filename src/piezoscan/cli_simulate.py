@@ -208,10 +208,10 @@ def run(args: argparse.Namespace) -> int:
     summary_path.write_text(json.dumps(_json_safe(doc), indent=2, default=str) + "\n")
     files.append(summary_path)
     if plots:
-        from .scenario_plots import save_figures, scenario_figures
+        from .plots import save_figures, scenario_figures
 
         figs = scenario_figures(result, scenario.score_mask(result.t),
                                 title=Path(args.scenario).stem)
-        files.extend(save_figures(figs, out))
+        files.extend(save_figures(figs, out, dpi=120))
     print_summary(summary, str(args.scenario), files, out)
     return 0

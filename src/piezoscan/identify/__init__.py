@@ -5,8 +5,9 @@
 - :mod:`.hysteresis_fit` fits the asymmetric Bouc-Wen actuator (eq. 9);
 - :mod:`.stage_fit` fits the stage axis (eq. 41) from a step or an FRF;
 - :mod:`.model_file` reads and writes the TOML model file;
-- :mod:`.simulated` runs the identification on piezoscan's simulated rig;
-- :mod:`.plots` draws data against fit.
+- :mod:`.simulated` runs the identification on piezoscan's simulated rig.
+
+The figures of data against fit are in :mod:`piezoscan.plots.identify`.
 """
 
 from .._lazy import lazy_exports

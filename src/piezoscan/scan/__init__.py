@@ -10,8 +10,9 @@
 - :mod:`~piezoscan.scan.scanner`: :func:`simulate_scan` and :class:`ScanResult`, the scan rig
   (:func:`scan_platform`);
 - :mod:`~piezoscan.scan.metrics`: feature displacement, height error, trace/retrace mismatch,
-  grating pitch, the summary table;
-- :mod:`~piezoscan.scan.plots`: the figures (the only module here that imports matplotlib).
+  grating pitch, the summary table.
+
+The figures of a scan are in :mod:`piezoscan.plots.scan`.
 
 Examples
 --------

@@ -16,10 +16,8 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from ..units import M_PER_NM, M_PER_UM
 from ..validation import check_positive, check_range
-
-UM = 1e-6
-NM = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,16 +126,16 @@ def grating(
     -------
     HeightMap
     """
-    s = check_positive("size_um", size_um) * UM
-    p = check_positive("pitch_um", pitch_um) * UM
+    s = check_positive("size_um", size_um) * M_PER_UM
+    p = check_positive("pitch_um", pitch_um) * M_PER_UM
     f = check_range("pit_fraction", pit_fraction, 0.0, 1.0, low_open=True, high_open=True)
-    depth = check_positive("depth_nm", depth_nm) * NM
-    m = 0.2 * s if margin_um is None else check_range("margin_um", margin_um, 0.0) * UM
+    depth = check_positive("depth_nm", depth_nm) * M_PER_NM
+    m = 0.2 * s if margin_um is None else check_range("margin_um", margin_um, 0.0) * M_PER_UM
     res = s / 1024.0 if resolution_um is None else check_positive("resolution_um",
-                                                                  resolution_um) * UM
+                                                                  resolution_um) * M_PER_UM
     n = int(math.ceil((s + 2.0 * m) / res)) + 1
     if n > 20000:
-        raise ValueError(f"resolution_um = {res / UM:g} gives a {n} x {n} map: too fine")
+        raise ValueError(f"resolution_um = {res / M_PER_UM:g} gives a {n} x {n} map: too fine")
     x0 = -0.5 * s - m
     nodes = x0 + res * np.arange(n)
     w = f * p
@@ -147,6 +145,30 @@ def grating(
     cover = (hi - lo) / res  # fraction of each cell inside a pit, per axis
     data = -depth * np.outer(cover, cover)
     return HeightMap(data=data, x0=x0, y0=x0, dx=res, dy=res)
+
+
+_PNG_GRAY_MAX = {"1": None, "L;2": 2**2 - 1, "L;4": 2**4 - 1, "L": 2**8 - 1, "I;16B": 2**16 - 1}
+"""Largest grey level of each raw mode of a grey PNG (None: 0/1 already)."""
+
+
+def _read_png(path: Path) -> np.ndarray:
+    """A PNG as float32 levels in [0, 1], as ``matplotlib.image.imread`` reads it (with Pillow).
+
+    Grey images give (M, N); RGB (M, N, 3); palette, grey + alpha and RGBA images (M, N, 4).
+    """
+    from PIL import PngImagePlugin
+
+    with PngImagePlugin.PngImageFile(path) as png:
+        rawmode = png.png.im_rawmode
+        if rawmode in _PNG_GRAY_MAX:
+            top = _PNG_GRAY_MAX[rawmode]
+            return (np.asarray(png, np.float32) if top is None
+                    else np.divide(png, top, dtype=np.float32))
+        if png.mode in ("RGB", "RGBA"):
+            return np.divide(png, 2**8 - 1, dtype=np.float32)
+        if png.mode in ("P", "LA"):
+            return np.divide(png.convert("RGBA"), 2**8 - 1, dtype=np.float32)
+        raise ValueError(f"unknown PNG mode {rawmode!r}")
 
 
 def _as_gray(img: np.ndarray) -> np.ndarray:
@@ -192,19 +214,17 @@ def load_height_map(
         If the file does not exist.
     """
     path = Path(path)
-    s = check_positive("size_um", size_um) * UM
+    s = check_positive("size_um", size_um) * M_PER_UM
     if not path.exists():
         raise FileNotFoundError(f"height map {str(path)!r} does not exist")
     suffix = path.suffix.lower()
     if suffix == ".png":
-        import matplotlib.image
-
         try:
-            raw = matplotlib.image.imread(path)
+            raw = _read_png(path)
         except Exception as exc:  # PIL raises many kinds of errors for a broken file
             raise ValueError(f"height map {path.name!r} is not a PNG image "
                              f"({type(exc).__name__})") from None
-        img = _as_gray(np.asarray(raw))[::-1, :]
+        img = _as_gray(raw)[::-1, :]
         if height_nm is None:
             height_nm = 100.0
     elif suffix == ".npy":
@@ -229,7 +249,7 @@ def load_height_map(
     if not np.all(np.isfinite(img)):
         raise ValueError(f"height map {path.name!r} contains NaN or infinite values")
     if height_nm is not None:
-        hr = check_positive("height_nm", height_nm) * NM
+        hr = check_positive("height_nm", height_nm) * M_PER_NM
         lo, hi = float(img.min()), float(img.max())
         img = (img - lo) / (hi - lo) * hr if hi > lo else np.zeros_like(img)
     ny, nx = img.shape

@@ -1,19 +1,18 @@
 """Figures of a scenario run (``piezoscan simulate``): displacement, error, voltage, gains.
 
 Each function takes a :class:`~piezoscan.loop.LoopResult` and returns a
-:class:`matplotlib.figure.Figure` drawn on the Agg canvas (no display, no pyplot state).
+:class:`matplotlib.figure.Figure` of :mod:`piezoscan.plots.style` (no display, no pyplot state).
 Displacements are shown in micrometres, time in ms for runs under a second and in s otherwise.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .loop import LoopResult
+from ..loop import LoopResult
+from ..units import UM_PER_M
+from .style import axis_label, figure
 
 __all__ = [
     "time_axis",
@@ -22,17 +21,14 @@ __all__ = [
     "voltage_figure",
     "gains_figure",
     "scenario_figures",
-    "save_figures",
 ]
-
-UM_PER_M = 1e6
 
 
 def time_axis(t: np.ndarray) -> tuple[np.ndarray, str]:
     """Time in the unit that reads best (ms under one second, else s) and its axis label."""
     t = np.asarray(t, dtype=float)
     scale = _time_scale(t)
-    return t * scale, ("time [ms]" if scale == 1e3 else "time [s]")
+    return t * scale, axis_label("time", "ms" if scale == 1e3 else "s")
 
 
 def _time_scale(t: np.ndarray) -> float:
@@ -43,8 +39,7 @@ def _figure(rows: int = 1, height: float = 3.6) -> tuple[Figure, list]:
     # Fixed margins rather than a layout engine: the figures are simple, and a layout engine
     # draws every figure twice.
     total = height * rows if rows > 1 else height
-    fig = Figure(figsize=(8.0, total))
-    FigureCanvasAgg(fig)
+    fig = figure(8.0, total, layout=None)
     fig.subplots_adjust(left=0.11, right=0.98, bottom=0.6 / total,
                         top=1.0 - 0.45 / total, hspace=0.35)
     axes = [fig.add_subplot(rows, 1, i + 1) for i in range(rows)]
@@ -63,7 +58,7 @@ def _shade_unscored(ax, tt: np.ndarray, scored: np.ndarray | None) -> None:
 
 
 def displacement_figure(result: LoopResult, title: str | None = None) -> Figure:
-    """Desired, reference-model and measured displacement (um) against time.
+    """Desired, reference-model and measured displacement (µm) against time.
 
     Parameters
     ----------
@@ -78,7 +73,7 @@ def displacement_figure(result: LoopResult, title: str | None = None) -> Figure:
     ax.plot(tt, result.x_m * UM_PER_M, color="C0", lw=1.2, label="reference model $x_m$")
     ax.plot(tt, result.y * UM_PER_M, color="C3", lw=0.8, alpha=0.8, label="measured $y$")
     ax.set_xlabel(tlabel)
-    ax.set_ylabel("displacement [µm]")
+    ax.set_ylabel(axis_label("displacement", "µm"))
     ax.set_title(title or "Displacement")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
@@ -88,7 +83,7 @@ def displacement_figure(result: LoopResult, title: str | None = None) -> Figure:
 def error_figure(
     result: LoopResult, scored: np.ndarray | None = None, title: str | None = None
 ) -> Figure:
-    """Tracking error x_m - x (true) and x_m - y (measured), um, with the scoring window.
+    """Tracking error x_m - x (true) and x_m - y (measured), µm, with the scoring window.
 
     Parameters
     ----------
@@ -114,7 +109,7 @@ def error_figure(
         pad = 0.15 * max(hi - lo, 1e-6)
         ax.set_ylim(lo - pad, hi + pad)
     ax.set_xlabel(tlabel)
-    ax.set_ylabel("tracking error [µm]")
+    ax.set_ylabel(axis_label("tracking error", "µm"))
     ax.set_title(title or "Tracking error")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
@@ -136,7 +131,7 @@ def voltage_figure(result: LoopResult, title: str | None = None) -> Figure:
         ax.plot(tt[sat], result.u_a[sat], "x", color="k", ms=3,
                 label=f"saturated ({sat.size} samples)")
     ax.set_xlabel(tlabel)
-    ax.set_ylabel("voltage [V]")
+    ax.set_ylabel(axis_label("voltage", "V"))
     ax.set_title(title or "Control voltage")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
@@ -148,9 +143,9 @@ def gains_figure(result: LoopResult, title: str | None = None) -> Figure:
     fig, axes = _figure(rows=3, height=2.2)
     tt, tlabel = time_axis(result.t)
     rows = (
-        (result.phi0, r"$\phi_0$ [1]", "C0"),
-        (result.phi1, r"$\phi_1$ [V/m]", "C1"),
-        (result.phi2, r"$\phi_2$ [V s/m]", "C2"),
+        (result.phi0, r"$\phi_0$", "C0"),
+        (result.phi1, axis_label(r"$\phi_1$", "V/m"), "C1"),
+        (result.phi2, axis_label(r"$\phi_2$", "V s/m"), "C2"),
     )
     for ax, (sig, label, color) in zip(axes, rows, strict=True):
         ax.plot(tt, sig, color=color, lw=1.0, label=label.split(" ")[0] + f" (end {sig[-1]:.4g})")
@@ -190,14 +185,3 @@ def scenario_figures(
     if result.config is not None and result.config.controller == "rmrac":
         figs["gains"] = gains_figure(result, named("RMRAC adaptive gains"))
     return figs
-
-
-def save_figures(figures: dict[str, Figure], out_dir: str | Path, dpi: int = 120) -> list[Path]:
-    """Write each figure as ``<out_dir>/<name>.png``; return the paths."""
-    out = Path(out_dir)
-    paths = []
-    for name, fig in figures.items():
-        path = out / f"{name}.png"
-        fig.savefig(path, dpi=dpi)
-        paths.append(path)
-    return paths

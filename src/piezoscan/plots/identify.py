@@ -1,0 +1,104 @@
+"""Figures of an identification: measured against fitted loop with the residual, and Bode plots.
+
+Micrometres and nanometres on the axes (SI inside). Each function returns a Figure; the command
+line saves it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..units import NM_PER_M, UM_PER_M
+from .style import axis_label, figure
+
+__all__ = ["hysteresis_fit_figure", "stage_fit_figure"]
+
+
+def hysteresis_fit_figure(fit) -> Figure:
+    """Measured and fitted loop (x against u) above the residual against time.
+
+    Parameters
+    ----------
+    fit : HysteresisFit
+        A fit of :func:`piezoscan.identify.fit_hysteresis`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    rec = fit.record
+    fig = figure(7, 7)
+    ax1, ax2 = fig.subplots(2, 1, height_ratios=(3, 2))
+    ax1.plot(rec.u, rec.x * UM_PER_M, ".", ms=1, color="0.6", label="measured")
+    ax1.plot(rec.u, fit.x_fit * UM_PER_M, "-", lw=0.8, color="C0", label="fitted")
+    ax1.set_xlabel(axis_label("voltage u", "V"))
+    ax1.set_ylabel(axis_label("displacement x", "µm"))
+    ax1.set_title(f"hysteresis fit: RMSE {fit.rmse * NM_PER_M:.2f} nm, "
+                  f"NRMSE {100 * fit.nrmse:.3f} %")
+    ax1.legend(loc="upper left")
+    ax2.plot(rec.t, (rec.x - fit.x_fit) * NM_PER_M, lw=0.5, color="C3")
+    ax2.set_xlabel(axis_label("time", "s"))
+    ax2.set_ylabel(axis_label("residual", "nm"))
+    return fig
+
+
+def _phase_deg(h: np.ndarray) -> np.ndarray:
+    """Phase of each point in (-360, 0] deg.
+
+    Unwrapping through the unexcited noise outside the band would wind it by thousands of
+    degrees.
+    """
+    return -np.mod(-np.degrees(np.angle(h)), 360.0)
+
+
+def _step_axes(ax1, ax2, c: dict) -> None:
+    ax1.plot(c["t"], c["x"] * UM_PER_M, ".", ms=1.5, color="0.6", label="measured")
+    ax1.plot(c["t"], c["x_fit"] * UM_PER_M, lw=0.8, color="C0", label="fitted")
+    ax1.set_ylabel(axis_label("displacement", "µm"))
+    ax1.legend()
+    ax2.plot(c["t"], (c["x"] - c["x_fit"]) * NM_PER_M, lw=0.5, color="C3")
+    ax2.set_ylabel(axis_label("residual", "nm"))
+    ax2.set_xlabel(axis_label("time", "s"))
+
+
+def _bode_axes(ax1, ax2, c: dict) -> None:
+    f, H, Hf, used = c["f"], c["H"], c["H_fit"], c["used"]
+    fu = f[used]
+    keep = (f >= 0.5 * fu.min()) & (f <= 2.0 * fu.max())
+    ax1.loglog(f[keep], np.abs(H[keep]) * UM_PER_M, ".", ms=2, color="0.7",
+               label="H1 outside the fitted band")
+    ax1.loglog(f[used], np.abs(H[used]) * UM_PER_M, ".", ms=3, color="k", label="H1 (fitted)")
+    ax1.loglog(f[keep], np.abs(Hf[keep]) * UM_PER_M, lw=1, color="C0", label="fit")
+    ax1.set_ylabel(axis_label("|H|", "µm/V"))
+    ax1.legend()
+    ax2.semilogx(f[keep], _phase_deg(H[keep]), ".", ms=2, color="0.7")
+    ax2.semilogx(f[used], _phase_deg(H[used]), ".", ms=3, color="k")
+    ax2.semilogx(f[keep], _phase_deg(Hf[keep]), lw=1, color="C0")
+    ax2.set_ylim(-370, 10)
+    ax2.set_yticks([-360, -270, -180, -90, 0])
+    ax2.set_ylabel(axis_label("phase", "deg"))
+    ax2.set_xlabel(axis_label("frequency", "Hz"))
+
+
+def stage_fit_figure(fit) -> Figure:
+    """Step response and residual, or Bode plot of the measured FRF and the fit.
+
+    Parameters
+    ----------
+    fit : StageFit
+        A fit of :func:`piezoscan.identify.fit_step` or :func:`piezoscan.identify.fit_frf`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = figure(7, 7)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    if fit.method == "step":
+        _step_axes(ax1, ax2, fit.curves)
+    else:
+        _bode_axes(ax1, ax2, fit.curves)
+    ax1.set_title(f"{fit.method} fit: fn {fit.natural_frequency_hz:.1f} Hz, "
+                  f"zeta {fit.zeta:.4f}, gain {fit.gain * UM_PER_M:.4f} µm/V")
+    return fig
