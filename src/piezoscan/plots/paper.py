@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from .. import metrics
 from ..paper import TABLE1_PAPER, ExperimentResult, OpenLoopResult
 from ..units import UM_PER_M
-from .style import COLORS, axis_label, figure
+from .style import COLORS, axis_label, decorate, figure
 
 __all__ = [
     "experiment",
@@ -39,10 +39,10 @@ def hysteresis_loops(ol: OpenLoopResult, kv: float) -> Figure:
         a1.plot(res.u[m], x_pa[m] * UM_PER_M, color=COLORS["raw" if key == "raw" else "lin"],
                 label=f"{label}: loop width {ol.loop_width_pct[key]:.2f} % of span")
     a1.plot(raw.u[m], kv * raw.u[m] * UM_PER_M, "k:", lw=1, label="kv u (linear part)")
-    a1.set_xlabel(axis_label("command voltage u", "V"))
-    a1.set_ylabel(axis_label("actuator displacement x_pa", "µm"))
-    a1.set_title("Figs. 3, 7-8: actuator hysteresis (last period)\npaper: 11.6 % loop width raw")
-    a1.legend(fontsize=8, loc="upper left")
+    decorate(a1, axis_label("command voltage u", "V"),
+             axis_label("actuator displacement x_pa", "µm"),
+             "Figs. 3, 7-8: actuator hysteresis (last period)\npaper: 11.6 % loop width raw",
+             legend={"fontsize": 8, "loc": "upper left"})
     return fig
 
 
@@ -54,10 +54,8 @@ def residual_vibration(ol: OpenLoopResult) -> Figure:
     a0.plot(un.t * 1e3, un.u, color="0.3", label="command voltage (unshaped)")
     a0.plot(sh.t * 1e3, sh.u, color=COLORS["lin"], lw=1, label="command voltage after ZVD")
     a0.set_xlim(-1, 120)
-    a0.set_xlabel(axis_label("time", "ms"))
-    a0.set_ylabel(axis_label("voltage before linearisation", "V"))
-    a0.set_title("Fig. 4: square voltage 0-50 V, 5 Hz")
-    a0.legend(fontsize=8)
+    decorate(a0, axis_label("time", "ms"), axis_label("voltage before linearisation", "V"),
+             "Fig. 4: square voltage 0-50 V, 5 Hz", legend={"fontsize": 8})
     zoom = un.t < ol.vibration_window_s[1]
     a1.plot(un.t[zoom] * 1e3, un.x[zoom] * UM_PER_M, color=COLORS["raw"],
             label=f"unshaped: residual {ol.residual_vibration_um['unshaped_um']:.3f} µm")
@@ -65,10 +63,9 @@ def residual_vibration(ol: OpenLoopResult) -> Figure:
             label=f"ZVD: residual {ol.residual_vibration_um['shaped_um']:.4f} µm")
     lo, hi = (v * 1e3 for v in ol.vibration_window_s)
     a1.axvspan(lo, hi, color="0.9", zorder=0, label="window of the residual")
-    a1.set_xlabel(axis_label("time after the first edge", "ms"))
-    a1.set_ylabel(axis_label("stage displacement X", "µm"))
-    a1.set_title("Fig. 5: residual vibration at 1.28 kHz")
-    a1.legend(fontsize=8, loc="lower right")
+    decorate(a1, axis_label("time after the first edge", "ms"),
+             axis_label("stage displacement X", "µm"), "Fig. 5: residual vibration at 1.28 kHz",
+             legend={"fontsize": 8, "loc": "lower right"})
     return fig
 
 

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from ..loop import LoopResult
 from ..units import UM_PER_M
-from .style import axis_label, figure
+from .style import axis_label, decorate, figure
 
 __all__ = [
     "time_axis",
@@ -22,6 +22,9 @@ __all__ = [
     "gains_figure",
     "scenario_figures",
 ]
+
+
+_LEGEND = {"loc": "best", "fontsize": "small"}
 
 
 def time_axis(t: np.ndarray) -> tuple[np.ndarray, str]:
@@ -72,11 +75,8 @@ def displacement_figure(result: LoopResult, title: str | None = None) -> Figure:
     ax.plot(tt, result.x_d * UM_PER_M, color="0.5", lw=1.0, ls="--", label="desired $x_d$")
     ax.plot(tt, result.x_m * UM_PER_M, color="C0", lw=1.2, label="reference model $x_m$")
     ax.plot(tt, result.y * UM_PER_M, color="C3", lw=0.8, alpha=0.8, label="measured $y$")
-    ax.set_xlabel(tlabel)
-    ax.set_ylabel(axis_label("displacement", "µm"))
-    ax.set_title(title or "Displacement")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    decorate(ax, tlabel, axis_label("displacement", "µm"), title or "Displacement",
+             legend=_LEGEND, grid=True)
     return fig
 
 
@@ -108,11 +108,8 @@ def error_figure(
         lo, hi = float(e.min()) * UM_PER_M, float(e.max()) * UM_PER_M
         pad = 0.15 * max(hi - lo, 1e-6)
         ax.set_ylim(lo - pad, hi + pad)
-    ax.set_xlabel(tlabel)
-    ax.set_ylabel(axis_label("tracking error", "µm"))
-    ax.set_title(title or "Tracking error")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    decorate(ax, tlabel, axis_label("tracking error", "µm"), title or "Tracking error",
+             legend=_LEGEND, grid=True)
     return fig
 
 
@@ -130,11 +127,8 @@ def voltage_figure(result: LoopResult, title: str | None = None) -> Figure:
     if sat.size:
         ax.plot(tt[sat], result.u_a[sat], "x", color="k", ms=3,
                 label=f"saturated ({sat.size} samples)")
-    ax.set_xlabel(tlabel)
-    ax.set_ylabel(axis_label("voltage", "V"))
-    ax.set_title(title or "Control voltage")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    decorate(ax, tlabel, axis_label("voltage", "V"), title or "Control voltage",
+             legend=_LEGEND, grid=True)
     return fig
 
 
@@ -149,10 +143,8 @@ def gains_figure(result: LoopResult, title: str | None = None) -> Figure:
     )
     for ax, (sig, label, color) in zip(axes, rows, strict=True):
         ax.plot(tt, sig, color=color, lw=1.0, label=label.split(" ")[0] + f" (end {sig[-1]:.4g})")
-        ax.set_ylabel(label)
         ax.ticklabel_format(axis="y", useOffset=False)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
+        decorate(ax, None, label, legend=_LEGEND, grid=True)
     axes[-1].set_xlabel(tlabel)
     axes[0].set_title(title or "RMRAC adaptive gains")
     return fig

@@ -21,6 +21,7 @@ __all__ = [
     "DPI",
     "MICRO",
     "axis_label",
+    "decorate",
     "figure",
     "save",
     "save_figures",
@@ -62,6 +63,35 @@ def axis_label(name: str, unit: str | None = None) -> str:
     if unit.startswith("u") and len(unit) > 1:
         unit = MICRO + unit[1:]
     return f"{name} ({unit})"
+
+
+def decorate(ax, xlabel: str | None, ylabel: str | None, title: str | None = None,
+             legend: dict | None = None, grid: bool = False) -> None:
+    """Label an axes: axis labels, title, optional legend and grid, in the house style.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    xlabel, ylabel : str or None
+        Axis labels (see :func:`axis_label`); None leaves one as it is.
+    title : str, optional
+        Title.
+    legend : dict, optional
+        Keyword arguments of the legend (``{}`` for the defaults); None draws none.
+    grid : bool
+        Draw a light grid.
+    """
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title)
+    if grid:
+        ax.grid(True, alpha=0.3)
+    if legend is not None:
+        ax.legend(**legend)
 
 
 def figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
