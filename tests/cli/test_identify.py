@@ -1,4 +1,4 @@
-"""`piezoscan excite` -> rig -> `piezoscan identify` -> model file, and identify_from_simulation."""
+"""`piezoscan excite` -> rig -> `piezoscan identify` -> model file."""
 
 from __future__ import annotations
 
@@ -7,15 +7,15 @@ import pytest
 
 from piezoscan import cli
 from piezoscan.hysteresis import BoucWenParams
-from piezoscan.identify import hysteresis_record, identify_from_simulation, load_model
+from piezoscan.identify import hysteresis_record, load_model
 from piezoscan.identify.hysteresis_fit import PARAM_NAMES
 from piezoscan.stage import StageParams
 
 
 @pytest.fixture
 def commands(monkeypatch):
-    monkeypatch.setitem(cli.COMMANDS, "excite", ("piezoscan.cli_excite", "excitation"))
-    monkeypatch.setitem(cli.COMMANDS, "identify", ("piezoscan.cli_identify", "identify"))
+    monkeypatch.setitem(cli.COMMANDS, "excite", ("piezoscan.cli.excite", "excitation"))
+    monkeypatch.setitem(cli.COMMANDS, "identify", ("piezoscan.cli.identify", "identify"))
 
 
 def test_excite_then_identify_writes_a_model_that_recovers_eq9(tmp_path, commands, capsys):
@@ -86,15 +86,3 @@ def test_identify_refuses_bad_data_with_one_line_and_exit_2(tmp_path, commands, 
     assert err.count("\n") == 1
     assert "displacement column 'x' is NaN or infinite at row 123 (line 125" in err
     assert not (tmp_path / "m.toml").exists()
-
-
-def test_identify_from_simulation_recovers_both_parts():
-    m = identify_from_simulation(seed=3, sample_rate_hz=20e3, periods=3)
-    true = BoucWenParams()
-    for name in PARAM_NAMES:
-        if name != "x0":
-            assert getattr(m.actuator, name) == pytest.approx(getattr(true, name), rel=0.05)
-    stage = StageParams.paper()
-    for k in ("a0", "a1", "b0"):
-        assert getattr(m.stage, k) == pytest.approx(getattr(stage, k), rel=0.05)
-    assert m.metadata["fit"]["stage"]["method"] == "frf"

@@ -13,7 +13,7 @@ from piezoscan import cli
 @pytest.fixture(autouse=True)
 def scan_command(monkeypatch):
     commands = dict(cli.COMMANDS)
-    commands.setdefault("scan", ("piezoscan.cli_scan", "raster-scan a sample"))
+    commands.setdefault("scan", ("piezoscan.cli.scan", "raster-scan a sample"))
     monkeypatch.setattr(cli, "COMMANDS", commands)
 
 

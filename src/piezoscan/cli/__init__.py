@@ -1,24 +1,30 @@
 """The ``piezoscan`` command line: thin, every command calls the library.
 
-Each command lives in a module of its own with ``add_arguments(parser)`` and ``run(args)``;
-this file only wires them and turns bad input into a one-line error with exit status 2.
+Each command lives in a module of its own (:mod:`.reproduce`, :mod:`.simulate`, :mod:`.excite`,
+:mod:`.identify`, :mod:`.scan`) with ``add_arguments(parser)`` and ``run(args)``; this module
+only wires them and turns bad input into a one-line error with exit status 2.
+
+Building the parser is light: a command module imports the library only inside ``run()``, and
+its choices come from modules that compile nothing, so ``piezoscan --help`` imports neither
+matplotlib, nor scipy.signal, nor numba. :mod:`.progress` is the one progress display.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
-from . import __version__
+from .. import __version__
 
 COMMANDS = {
-    "reproduce": ("piezoscan.cli_reproduce", "run the paper's experiments and print Table I"),
-    "simulate": ("piezoscan.cli_simulate", "run a scenario file (TOML) and write results"),
-    "excite": ("piezoscan.cli_excite", "write an excitation signal (CSV) to play on the rig"),
-    "identify": ("piezoscan.cli_identify",
+    "reproduce": ("piezoscan.cli.reproduce", "run the paper's experiments and print Table I"),
+    "simulate": ("piezoscan.cli.simulate", "run a scenario file (TOML) and write results"),
+    "excite": ("piezoscan.cli.excite", "write an excitation signal (CSV) to play on the rig"),
+    "identify": ("piezoscan.cli.identify",
                  "fit actuator or stage to measured data, write a model file"),
-    "scan": ("piezoscan.cli_scan", "raster-scan a sample with the two-axis platform"),
+    "scan": ("piezoscan.cli.scan", "raster-scan a sample with the two-axis platform"),
 }
 """Command name -> (module, one-line help)."""
 
@@ -28,7 +34,14 @@ class UsageError(ValueError):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every command registered."""
+    """The argument parser with every command registered.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``piezoscan`` parser; building it imports only the command modules, which import
+        the library when they run.
+    """
     parser = argparse.ArgumentParser(
         prog="piezoscan",
         description="Hysteresis, input shaping and robust adaptive control of piezo stages.",
@@ -43,12 +56,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point of ``piezoscan``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success, 2 on bad input (one line on stderr, no traceback),
+        130 when interrupted.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 2
+    # The command line is the only place that chooses a backend: files only, no display.
+    # Figures are built outside pyplot, so this matters only to code that uses pyplot.
+    os.environ.setdefault("MPLBACKEND", "Agg")
     module = importlib.import_module(args._module)
     try:
         return int(module.run(args) or 0)

@@ -5,12 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .identify.excitation import DEFAULTS, KINDS, generate, write_csv
-from .stage import AmplifierParams
+from ..identify.excitation_kinds import DEFAULTS, KINDS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Register the command's options."""
+    """Register the command's options on ``parser``."""
     parser.add_argument("kind", choices=KINDS, help="signal: " + ", ".join(
         f"{k} ({', '.join(f'{o}={v:g}' for o, v in DEFAULTS[k].items())})" for k in KINDS))
     parser.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV file")
@@ -33,7 +32,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Generate the signal, check it against the amplifier limits, write the CSV."""
+    """Generate the signal, check it against the amplifier limits, write the CSV.
+
+    ``args`` are the parsed options; returns the exit status.
+    """
+    from ..identify.excitation import generate, write_csv
+    from ..stage import AmplifierParams
+
     amp = AmplifierParams(u_min=args.u_min, u_max=args.u_max)
     opts = {k: getattr(args, k) for k in ("amplitude", "offset", "duration", "frequency",
                                           "f_low", "f_high", "delay", "levels")}

@@ -13,25 +13,14 @@ import argparse
 import hashlib
 from pathlib import Path
 
-from .hysteresis import DELTA_FORMS, BoucWenParams
-from .identify.data import parse_list, read_record
-from .identify.hysteresis_fit import PARAM_NAMES, PARAM_UNITS, fit_hysteresis
-from .identify.model_file import load_model, save_model
-from .identify.stage_fit import (
-    STAGE_NAMES,
-    STAGE_UNITS,
-    fit_frf,
-    fit_step,
-    period_samples,
-    stage_input,
-)
-from .stage import StageParams
+from .choices import DELTA_FORMS
 
 KINDS = ("hysteresis", "step", "frf")
+"""What ``--kind`` fits: the actuator from a loop, or the stage from a step or an FRF."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Register the command's options."""
+    """Register the command's options on ``parser``."""
     parser.add_argument("--data", required=True, metavar="FILE", help="CSV or NPZ record")
     parser.add_argument("--columns", metavar="T,U,X",
                         help="names (or 0-based numbers) of the time, voltage and displacement "
@@ -67,8 +56,71 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def _fit_actuator(rec, args: argparse.Namespace, meta: dict, lines: list[str]):
+    """Fit the actuator (eq. 9); report into ``lines``; return the fit."""
+    from ..identify.hysteresis_fit import PARAM_NAMES, PARAM_UNITS, fit_hysteresis
+    from ..units import NM_PER_M
+
+    fit = fit_hysteresis(rec, delta_form=args.delta_form, seed=args.seed, warmup=args.warmup)
+    meta["fit"]["actuator"] = fit.quality()
+    lines.append(f"actuator (eq. 9, {args.delta_form} form), {rec.n} samples:")
+    for k in PARAM_NAMES:
+        v, s = getattr(fit.params, k), fit.std_errors[k]
+        lines.append(f"  {k:6s} = {v: .6g} +- {s:.3g} {PARAM_UNITS[k]}")
+    lines.append(f"  RMSE {fit.rmse * NM_PER_M:.3g} nm, NRMSE {100 * fit.nrmse:.3g} %, "
+                 f"max error {fit.max_error * NM_PER_M:.3g} nm")
+    if fit.loop_width_measured is not None:
+        lines.append(f"  loop width {100 * fit.loop_width_measured:.2f} % measured, "
+                     f"{100 * fit.loop_width_fitted:.2f} % fitted")
+    return fit
+
+
+def _fit_stage(rec, args: argparse.Namespace, actuator, stage, meta: dict, source: dict,
+               lines: list[str]):
+    """Fit the stage (eq. 41) from a step or an FRF; report into ``lines``; return the fit."""
+    from ..identify.stage_fit import (
+        STAGE_NAMES,
+        STAGE_UNITS,
+        fit_frf,
+        fit_step,
+        period_samples,
+        stage_input,
+    )
+
+    period = period_samples(rec.u) if args.kind == "frf" else None
+    if args.through_actuator:
+        if not args.model:
+            raise ValueError("--through-actuator needs --model with an identified actuator")
+        rec = stage_input(rec, actuator, u_rest=args.u_rest)
+        source["through_actuator"] = True
+    if args.kind == "step":
+        fit = fit_step(rec, b1=stage.b1)
+    else:
+        fit = fit_frf(rec, b1=stage.b1, period=period)
+    stage = fit.params
+    meta["fit"]["stage"] = fit.quality()
+    lines.append(f"stage (eq. 41) from a {args.kind} record, {rec.n} samples:")
+    for k in STAGE_NAMES:
+        lines.append(f"  {k:5s} = {getattr(fit, k): .6g} +- {fit.std_errors[k]:.3g} "
+                     f"{STAGE_UNITS[k]}")
+    lines.append(f"  fn = {fit.natural_frequency_hz:.2f} Hz; a1 = {stage.a1:.6g}, "
+                 f"a0 = {stage.a0:.6g}, b0 = {stage.b0:.6g} (b1 = {stage.b1:g} kept, "
+                 "not identified)")
+    if args.kind == "frf":
+        lines.append(f"  half-power check: zeta = {fit.first_guess['zeta_half_power']:.4f}")
+    return fit
+
+
 def run(args: argparse.Namespace) -> int:
-    """Read, validate, fit, report, and write the model file and the figure."""
+    """Read, validate, fit, report, and write the model file and the figure.
+
+    ``args`` are the parsed options; returns the exit status.
+    """
+    from ..hysteresis import BoucWenParams
+    from ..identify.data import parse_list, read_record
+    from ..identify.model_file import load_model, save_model
+    from ..stage import StageParams
+
     data = Path(args.data)
     out = Path(args.out)
     if not out.parent.is_dir():
@@ -83,45 +135,13 @@ def run(args: argparse.Namespace) -> int:
         meta = {"sources": [], "fit": {}}
     source = {"file": str(data), "kind": args.kind, "columns": list(rec.columns),
               "units": list(rec.units), "samples": rec.n, "sha256": _sha256(data)}
-    lines = []
+    lines: list[str] = []
     if args.kind == "hysteresis":
-        fit = fit_hysteresis(rec, delta_form=args.delta_form, seed=args.seed,
-                             warmup=args.warmup)
+        fit = _fit_actuator(rec, args, meta, lines)
         actuator = fit.params
-        meta["fit"]["actuator"] = fit.quality()
-        lines.append(f"actuator (eq. 9, {args.delta_form} form), {rec.n} samples:")
-        for k in PARAM_NAMES:
-            v, s = getattr(actuator, k), fit.std_errors[k]
-            lines.append(f"  {k:6s} = {v: .6g} +- {s:.3g} {PARAM_UNITS[k]}")
-        lines.append(f"  RMSE {fit.rmse * 1e9:.3g} nm, NRMSE {100 * fit.nrmse:.3g} %, "
-                     f"max error {fit.max_error * 1e9:.3g} nm")
-        if fit.loop_width_measured is not None:
-            lines.append(f"  loop width {100 * fit.loop_width_measured:.2f} % measured, "
-                         f"{100 * fit.loop_width_fitted:.2f} % fitted")
-        plotter = "hysteresis_fit_figure"
     else:
-        period = period_samples(rec.u) if args.kind == "frf" else None
-        if args.through_actuator:
-            if not args.model:
-                raise ValueError("--through-actuator needs --model with an identified actuator")
-            rec = stage_input(rec, actuator, u_rest=args.u_rest)
-            source["through_actuator"] = True
-        if args.kind == "step":
-            fit = fit_step(rec, b1=stage.b1)
-        else:
-            fit = fit_frf(rec, b1=stage.b1, period=period)
+        fit = _fit_stage(rec, args, actuator, stage, meta, source, lines)
         stage = fit.params
-        meta["fit"]["stage"] = fit.quality()
-        lines.append(f"stage (eq. 41) from a {args.kind} record, {rec.n} samples:")
-        for k in STAGE_NAMES:
-            lines.append(f"  {k:5s} = {getattr(fit, k): .6g} +- {fit.std_errors[k]:.3g} "
-                         f"{STAGE_UNITS[k]}")
-        lines.append(f"  fn = {fit.natural_frequency_hz:.2f} Hz; a1 = {stage.a1:.6g}, "
-                     f"a0 = {stage.a0:.6g}, b0 = {stage.b0:.6g} (b1 = {stage.b1:g} kept, "
-                     "not identified)")
-        if args.kind == "frf":
-            lines.append(f"  half-power check: zeta = {fit.first_guess['zeta_half_power']:.4f}")
-        plotter = "stage_fit_figure"
     for p in fit.poorly_determined:
         lines.append(f"  poorly determined: {p}")
     replaced = ("hysteresis",) if args.kind == "hysteresis" else ("step", "frf")
@@ -130,10 +150,12 @@ def run(args: argparse.Namespace) -> int:
     save_model(out, actuator, stage, meta)
     lines.append(f"wrote {out}")
     if not args.no_plot:
-        png = Path(args.plot) if args.plot else out.with_suffix(".png")
-        from . import plots
+        from .. import plots
 
-        plots.save(getattr(plots, plotter)(fit), png)
+        png = Path(args.plot) if args.plot else out.with_suffix(".png")
+        figure = (plots.hysteresis_fit_figure(fit) if args.kind == "hysteresis"
+                  else plots.stage_fit_figure(fit))
+        plots.save(figure, png)
         lines.append(f"wrote {png}")
     print("\n".join(lines))
     return 0

@@ -24,11 +24,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run every experiment, print Table I, write the figures and the JSON report."""
-    from . import paper, plots
+    from .. import paper, plots
 
     setup = paper.PaperSetup()
     if args.model:
-        from .identify.model_file import load_model
+        from ..identify.model_file import load_model
 
         actuator, stage, _ = load_model(Path(args.model))
         setup = paper.PaperSetup(actuator=actuator, stage=stage)

@@ -23,27 +23,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
-from .loop import LoopConfig
-from .scan.imaging import grating, load_height_map
-from .scan.metrics import summary
-from .scan.scanner import CONTROLLERS, scan_platform, simulate_scan
-from .scan.trajectories import PATTERNS, SLOW_MODES, ScanParams
-from .stage import SensorParams
-
-NM = 1e-9
+from ..control.registry import CONTROLLER_NAMES
+from ..scan.trajectories import PATTERNS, SLOW_MODES
+from .progress import Progress
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Register the command's arguments."""
+    """Register the command's arguments on ``parser``."""
     a = parser.add_argument
-    a("--controller", choices=CONTROLLERS, default="rmrac", help="feedback law (default rmrac)")
+    a("--controller", choices=CONTROLLER_NAMES, default="rmrac",
+      help="feedback law (default rmrac)")
     a("--lines", type=int, default=256, metavar="N", help="image lines (default 256)")
     a("--rate", type=float, default=10.0, metavar="LINES_PER_S",
       help="line rate, lines per second (default 10)")
@@ -73,70 +65,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--quiet", action="store_true", help="no progress display")
 
 
-class _Bar:
-    """Progress of the simulation on stderr: a bar on a terminal, a few lines otherwise."""
+def _sample(args: argparse.Namespace):
+    """The sample to scan and the grating pitch (um, None for a user's height map)."""
+    from ..scan.imaging import grating, load_height_map
 
-    def __init__(self, enabled: bool, stage_time: float) -> None:
-        self.enabled = enabled
-        self.stage_time = stage_time
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.last = -1
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        pct = int(100 * done / total)
-        step = 1 if self.tty else 10
-        if pct // step == self.last // step and done < total:
-            return
-        self.last = pct
-        width = 30
-        fill = int(width * done / total)
-        line = (f"scan [{'#' * fill}{'-' * (width - fill)}] {pct:3d}% "
-                f"{self.stage_time * done / total:.1f}/{self.stage_time:.1f} s stage time, "
-                f"{time.perf_counter() - self.t0:.1f} s")
-        sys.stderr.write(("\r\033[K" + line) if self.tty else line + "\n")
-        if self.tty and done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run the scan and write the outputs; returns the exit status."""
-    scan = ScanParams(
-        size_um=args.size, lines=args.lines, rate_lines_per_s=args.rate, pattern=args.pattern,
-        slow=args.slow, rounding=args.rounding,
-        center_um=None if args.center is None else tuple(args.center),
-    )
-    sensor = SensorParams(seed=args.seed) if args.noise is None else SensorParams(
-        noise_rms=args.noise * NM, seed=args.seed)
-    base = replace(LoopConfig(), sensor=sensor)
-    platform = scan_platform(args.controller, coupling=tuple(args.coupling),
-                             observer_error=args.observer_error, x=base)
     if args.sample == "grating":
-        sample = grating(args.size, pitch_um=args.pitch, depth_nm=args.depth)
-        pitch = args.pitch
-    else:
-        sample = load_height_map(args.sample, args.size, height_nm=args.height)
-        pitch = None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
-    duration = scan.scan_start + scan.scan_duration
-    bar = _Bar(not args.quiet, duration)
-    t0 = time.perf_counter()
-    result = simulate_scan(platform, scan, sample, pixels=args.pixels, progress=bar)
-    elapsed = time.perf_counter() - t0
-    table = summary(result, pitch_um=pitch)
-    table["wall_time_s"] = elapsed
-    table["sample"] = args.sample if pitch is None else {
-        "grating_pitch_um": args.pitch, "depth_nm": args.depth}
-    table["observer_error"] = args.observer_error
-    table["sensor_noise_nm"] = platform.x.sensor.noise_rms / NM
-    out.mkdir(parents=True, exist_ok=True)
-    with (out / "summary.json").open("w") as fh:
-        json.dump(_plain(table), fh, indent=2)
+        return grating(args.size, pitch_um=args.pitch, depth_nm=args.depth), args.pitch
+    return load_height_map(args.sample, args.size, height_nm=args.height), None
+
+
+def _write_arrays(result, out: Path) -> None:
+    """Every image and error map as arrays (SI) in ``images.npz``."""
+    import numpy as np
+
     arrays = {"ideal": result.ideal["trace"]}
     for d in result.directions:
         arrays[d] = result.images[d]
@@ -145,26 +86,59 @@ def run(args: argparse.Namespace) -> int:
         arrays[f"error_rms_{d}"] = result.error_rms[d]
         arrays[f"error_max_{d}"] = result.error_max[d]
     np.savez_compressed(out / "images.npz", **arrays)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the scan and write the outputs.
+
+    ``args`` are the parsed options; returns the exit status.
+    """
+    from dataclasses import replace
+
+    from ..io.json_out import json_safe
+    from ..loop import LoopConfig
+    from ..scan.metrics import summary
+    from ..scan.scanner import scan_platform, simulate_scan
+    from ..scan.trajectories import ScanParams
+    from ..stage import SensorParams
+    from ..units import M_PER_NM
+
+    scan = ScanParams(
+        size_um=args.size, lines=args.lines, rate_lines_per_s=args.rate, pattern=args.pattern,
+        slow=args.slow, rounding=args.rounding,
+        center_um=None if args.center is None else tuple(args.center),
+    )
+    sensor = SensorParams(seed=args.seed) if args.noise is None else SensorParams(
+        noise_rms=args.noise * M_PER_NM, seed=args.seed)
+    base = replace(LoopConfig(), sensor=sensor)
+    platform = scan_platform(args.controller, coupling=tuple(args.coupling),
+                             observer_error=args.observer_error, x=base)
+    sample, pitch = _sample(args)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    bar = Progress(enabled=not args.quiet, name="scan", work=scan.scan_start + scan.scan_duration,
+                   unit="s stage time")
+    t0 = time.perf_counter()
+    result = simulate_scan(platform, scan, sample, pixels=args.pixels, progress=bar)
+    elapsed = time.perf_counter() - t0
+    table = summary(result, pitch_um=pitch)
+    table["wall_time_s"] = elapsed
+    table["sample"] = args.sample if pitch is None else {
+        "grating_pitch_um": args.pitch, "depth_nm": args.depth}
+    table["observer_error"] = args.observer_error
+    table["sensor_noise_nm"] = platform.x.sensor.noise_rms / M_PER_NM
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "summary.json").open("w") as fh:
+        json.dump(json_safe(table), fh, indent=2)
+    _write_arrays(result, out)
     if not args.no_plots:
-        from .plots import save_figures, save_height_images, scan_figures
+        from ..plots import save_figures, save_height_images, scan_figures
 
         save_height_images(result, out)
         save_figures(scan_figures(result, table), out)
     _print(table, out)
     return 0
-
-
-def _plain(obj):
-    """JSON-ready copy: numpy scalars to floats, NaN to None."""
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and obj != obj:
-        return None
-    return obj
 
 
 def _print(table: dict, out: Path) -> None:

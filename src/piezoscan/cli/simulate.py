@@ -19,24 +19,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from ..units import UM_PER_M
+from . import UsageError
+from .choices import OUTPUT_FORMATS
 
-from . import __version__
-from .cli import UsageError
-from .config import OUTPUT_FORMATS, Scenario, config_as_dict, example_text, load_scenario
-from .loop import LoopResult
-from .metrics import mace, mrce, rms_error
-
-UM = 1e6
+if TYPE_CHECKING:
+    from ..config import Scenario
+    from ..loop import LoopResult
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Register the command's arguments."""
+    """Register the command's arguments on ``parser``."""
     parser.add_argument("scenario", nargs="?", metavar="SCENARIO.toml",
                         help="scenario file (see --example)")
     parser.add_argument("--out", metavar="DIR",
@@ -67,6 +64,10 @@ def summarize(scenario: Scenario, result: LoopResult) -> dict[str, Any]:
         ``x_fs_um`` (largest desired displacement in the window), ``window_s``,
         ``final_gains`` (RMRAC only, else None), ``saturated_samples`` and run facts.
     """
+    import numpy as np
+
+    from ..metrics import mace, mrce, rms_error
+
     start, stop = scenario.window_s
     mask = scenario.score_mask(result.t)
     x_fs = float(np.max(np.abs(result.x_d[mask])))
@@ -74,9 +75,9 @@ def summarize(scenario: Scenario, result: LoopResult) -> dict[str, Any]:
     def scores(signal: np.ndarray) -> dict[str, float | None]:
         m = mace(signal, result.x_m, mask)
         return {
-            "mace_um": m * UM,
+            "mace_um": m * UM_PER_M,
             "mrce_pct": mrce(m, x_fs) if x_fs > 0.0 else None,
-            "rms_error_um": rms_error(signal, result.x_m, mask) * UM,
+            "rms_error_um": rms_error(signal, result.x_m, mask) * UM_PER_M,
         }
 
     cfg = scenario.config
@@ -97,23 +98,12 @@ def summarize(scenario: Scenario, result: LoopResult) -> dict[str, Any]:
         "window_s": [start, min(stop, scenario.duration_s)],
         "exclude_after_edges_s": scenario.exclude_after_edges_s,
         "scored_samples": int(np.count_nonzero(mask)),
-        "x_fs_um": x_fs * UM,
+        "x_fs_um": x_fs * UM_PER_M,
         "true": scores(result.x),
         "measured": scores(result.y),
         "final_gains": gains,
         "saturated_samples": int(np.count_nonzero(result.saturated > 0.5)),
     }
-
-
-def _json_safe(obj: Any) -> Any:
-    """Replace non-finite floats (not valid JSON) by None, recursively."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    return obj
 
 
 def _output_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
@@ -173,7 +163,14 @@ def print_summary(summary: dict[str, Any], name: str, files: list[Path], out: Pa
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command; returns the exit status."""
+    """Run the scenario, write the signals, ``summary.json`` and the figures, print the summary.
+
+    ``args`` are the parsed options; returns the exit status.
+    """
+    from .. import __version__
+    from ..config import config_as_dict, example_text, load_scenario
+    from ..io.json_out import json_safe
+
     if args.example:
         sys.stdout.write(example_text())
         return 0
@@ -205,10 +202,10 @@ def run(args: argparse.Namespace) -> int:
     if scenario.model_metadata is not None:
         doc["model_metadata"] = scenario.model_metadata
     summary_path = out / "summary.json"
-    summary_path.write_text(json.dumps(_json_safe(doc), indent=2, default=str) + "\n")
+    summary_path.write_text(json.dumps(json_safe(doc), indent=2, default=str) + "\n")
     files.append(summary_path)
     if plots:
-        from .plots import save_figures, scenario_figures
+        from ..plots import save_figures, scenario_figures
 
         figs = scenario_figures(result, scenario.score_mask(result.t),
                                 title=Path(args.scenario).stem)
