@@ -1,0 +1,45 @@
+"""The command line's edge is light: building the parser and every ``--help`` imports no
+matplotlib, no scipy.signal, no numba and none of the compiled kernel modules."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+
+PROBE = """
+import json, sys
+import piezoscan.cli
+parser = piezoscan.cli.build_parser()
+for argv in [["--help"]] + [[name, "--help"] for name in piezoscan.cli.COMMANDS]:
+    try:
+        parser.parse_args(argv)
+    except SystemExit:
+        pass
+print(json.dumps(sorted(sys.modules)), file=sys.stderr)
+"""
+
+HEAVY = ("matplotlib", "scipy.signal", "numba", "piezoscan.loop", "piezoscan.hysteresis",
+         "piezoscan.stage", "piezoscan.shaping", "piezoscan.control.rmrac",
+         "piezoscan.control.pid", "piezoscan.control.dispatch", "piezoscan.scan.platform",
+         "piezoscan.scan.imaging", "piezoscan.scan.scanner", "piezoscan.config",
+         "piezoscan.identify.excitation")
+
+
+def _modules_after_help() -> set[str]:
+    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("MPLBACKEND", None)
+    done = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
+                          text=True, check=True, timeout=120)
+    return set(json.loads(done.stderr.strip().splitlines()[-1]))
+
+
+def test_parser_and_every_help_import_no_matplotlib_scipy_signal_numba_or_kernels():
+    loaded = _modules_after_help()
+    assert "piezoscan.cli.scan" in loaded  # the probe did build every command
+    for name in HEAVY:
+        assert name not in loaded, name
