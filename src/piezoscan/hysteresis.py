@@ -23,8 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
 from .validation import check_choice, check_finite, check_int_range, check_positive
 
 DELTA_FORMS = ("voltage", "rate")

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
 from .control.dispatch import controller_step, report_saturation
 from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams

@@ -26,9 +26,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-import numba
 import numpy as np
 from scipy.signal import lfilter
+
+from ._jit import njit
 
 __all__ = [
     "SHAPERS",
@@ -560,7 +561,7 @@ def taps_residual_vibration(
 # --------------------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def fir_step(taps: np.ndarray, buffer: np.ndarray, x: float) -> float:
     """One sample of a shift-register FIR filter (compiled with numba).
 

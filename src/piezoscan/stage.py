@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from numba import njit
 
+from ._jit import njit
 from .filters import lowpass_alpha
 from .validation import check_finite, check_int_range, check_ordered, check_positive, check_range
 

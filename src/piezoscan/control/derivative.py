@@ -6,8 +6,7 @@ difference of the measured position. The same kernel gives the PID its filtered 
 
 from __future__ import annotations
 
-from numba import njit
-
+from .._jit import njit
 from ..filters import lowpass_alpha
 
 # State layout: previous input, filtered derivative.

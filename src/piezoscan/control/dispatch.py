@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from numba import njit
-
+from .._jit import njit
 from .feedforward import feedforward_step
 from .pid import pid_step, pid_track
 from .registry import PID_MODE, RMRAC_MODE

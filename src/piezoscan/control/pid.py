@@ -15,8 +15,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..validation import check_ordered, check_positive, check_range
 from .derivative import filtered_difference_step, lowpass_alpha
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
-from numba import njit
 
+from .._jit import njit
 from ..stage import StageParams, second_order_step
 from ..validation import check_finite, check_positive, check_range
 from .derivative import filtered_difference_step, lowpass_alpha

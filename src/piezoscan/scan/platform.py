@@ -25,8 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..loop import (
     N_OUT,
     ChainArrays,
