@@ -12,12 +12,12 @@ observer, amplifier, asymmetric Bouc-Wen actuator with its RK4 sub-steps, stage,
 
 - ``compiled``: :func:`piezoscan.loop.run_kernel` (numba), timed alone, and
   :func:`piezoscan.loop.simulate` end to end (noise draw, arrays, result object);
-- ``python-control``: the loop as an ``interconnect`` of discrete-time nonlinear I/O systems
-  (``control.nlsys``; the linear blocks are ``control.ss`` systems wrapped in ``nlsys``),
-  simulated by ``input_output_response``;
-- ``python blocks``: a plain-Python loop over the block objects (``InputShaper.step``,
-  ``RMRAC.step``, ``Linearizer.step``/``observe``, ``Amplifier.step``, ``Actuator.step``,
-  ``StageAxis.step``, ``Sensor.step``);
+- ``python-control``: :func:`piezoscan.interconnect.loop_interconnect`, the loop as an
+  ``interconnect`` of discrete-time nonlinear I/O systems, simulated by
+  ``input_output_response``;
+- ``python blocks``: :class:`piezoscan.object_loop.ObjectLoop`, the plain-Python loop over
+  the block objects (``InputShaper``, ``ReferenceModel``, ``RMRAC``, ``Linearizer``,
+  ``Amplifier``, ``Actuator``, ``StageAxis``, ``Sensor``);
 - ``C``: ``loop_c/loop.c``, the same algorithm in C compiled now with ``cc -O2``, via ctypes;
 - ``ControllerChain.step``: the one-sample controller side called from Python.
 
@@ -53,24 +53,10 @@ if str(_HERE) not in sys.path:
 import loop_c  # noqa: E402
 
 from piezoscan import references  # noqa: E402
-from piezoscan.control import MODES, RMRAC, controller_step, report_saturation  # noqa: E402
-from piezoscan.hysteresis import (  # noqa: E402
-    Actuator,
-    BoucWenParams,
-    Linearizer,
-    actuator_displacement,
-    bouc_wen_step,
-    linearize,
-)
-from piezoscan.loop import (  # noqa: E402
-    SIGNALS,
-    ControllerChain,
-    LoopConfig,
-    run_kernel,
-    shaper_for,
-    simulate,
-)
-from piezoscan.stage import Amplifier, Sensor, StageAxis, amplifier_step, sensor_step  # noqa: E402
+from piezoscan.hysteresis import BoucWenParams  # noqa: E402
+from piezoscan.interconnect import loop_interconnect, run_interconnect  # noqa: E402
+from piezoscan.loop import SIGNALS, ControllerChain, LoopConfig, run_kernel, simulate  # noqa: E402
+from piezoscan.object_loop import ObjectLoop  # noqa: E402
 
 COLUMNS = SIGNALS[2:]
 """Signals in the columns of the loop's output array (r, x_m, ..., saturated)."""
@@ -133,186 +119,9 @@ def run_c(config: LoopConfig, x_d: np.ndarray) -> np.ndarray:
     return args[-1]
 
 
-def run_blocks(config: LoopConfig, x_d: np.ndarray, f: np.ndarray | None = None) -> np.ndarray:
-    """Output array (n x 13) of a plain-Python loop over the block objects.
-
-    The order is that of :func:`piezoscan.loop.run_kernel`. The sensor object draws its own
-    noise from its seed (the same sequence as ``SensorParams.noise``). ``h`` is recovered from
-    the actuator displacement, so it equals the kernel's to rounding only.
-    """
-    if config.controller != "rmrac":
-        raise ValueError("run_blocks runs the RMRAC loop only")
-    n = len(x_d)
-    f = np.zeros(n) if f is None else f
-    dt = config.sample_time
-    shaper = shaper_for(config)
-    ctrl = RMRAC(config.rmrac, dt)
-    lin = Linearizer(config.observer_params, dt)
-    amp = Amplifier(config.amplifier)
-    act = Actuator(config.actuator, dt)
-    stage = StageAxis(config.stage, dt)
-    sensor = Sensor(config.sensor, dt)
-    kv, x0 = config.actuator.kv, config.actuator.x0
-    r_scale = config.rmrac.r_scale
-    lin_on = config.linearize
-    gains = ctrl.state  # phi0, phi1, phi2 at 0..2, e_hat at 6
-    out = np.zeros((n, N_OUT))
-    sat = False
-    for k in range(n):
-        x = stage.x
-        y = sensor.step(x)
-        r = shaper.step(x_d[k]) / r_scale
-        xm = ctrl.xm
-        u = ctrl.step(r, y, sat)
-        u_ff = lin.step(u) if lin_on else u
-        u_a = amp.step(u_ff)
-        sat = amp.saturated
-        if lin_on:
-            lin.observe(u_a)
-        x_pa = act.step(u_a)
-        stage.step(x_pa / kv, f[k])
-        out[k] = (r, xm, x, y, u, u_a, x_pa - (kv * u_a + x0), lin.h_hat,
-                  gains[0], gains[1], gains[2], gains[6], 1.0 if sat else 0.0)
-    return out
-
-
-def build_interconnect(config: LoopConfig):
-    """The loop as a python-control ``interconnect`` of discrete-time nonlinear I/O systems.
-
-    Blocks (signals connected by name): shaper (FIR, ``ss``), reference model (eq. 42, ``ss``),
-    sensor, controller, linearizer with its observer, amplifier, actuator (``nlsys`` whose
-    update and output functions call the library's scalar kernels on copies of their states)
-    and stage (``ss`` of the exact ZOH matrices). Exogenous inputs ``x_d``, ``f``, ``noise``;
-    outputs the :data:`COLUMNS`.
-
-    Returns
-    -------
-    (control.InterconnectedSystem, numpy.ndarray)
-        The system and its initial state.
-    """
-    import control as ct
-
-    if config.controller == "pid":
-        raise ValueError("build_interconnect does not model the PID's saturation tracking")
-    dt = config.sample_time
-    ch = ControllerChain(config)
-    taps, r_scale = ch.taps, ch.r_scale
-    mode, cp = ch.mode, ch.cp
-    lin_on, p_obs, amp_p = ch.lin_on, ch.p_obs, ch.amp_p
-    p_act = config.actuator.as_array()
-    kv = p_act[0]
-    sens_p = config.sensor.as_array(dt)
-    Ad, Bd = config.stage.discretize(dt)
-    x0 = {}
-
-    def linear(name, A, B, C, D, inputs, outputs):
-        sys_ = ct.nlsys(ct.ss(A, B, C, D, dt), inputs=inputs, outputs=outputs, dt=dt,
-                        name=name)
-        x0[name] = np.zeros(np.shape(A)[0])
-        return sys_
-
-    nt = taps.shape[0]
-    if nt > 1:  # state: the previous nt-1 inputs
-        A = np.eye(nt - 1, k=-1)
-        B = np.zeros((nt - 1, 1))
-        B[0, 0] = 1.0
-        shaper = linear("shaper", A, B, taps[None, 1:] / r_scale, [[taps[0] / r_scale]],
-                        ["x_d"], ["r"])
-    else:
-        shaper = ct.nlsys(None, lambda t, x, u, p: u * (taps[0] / r_scale), inputs=["x_d"],
-                          outputs=["r"], dt=dt, name="shaper")
-    refmodel = linear("reference", ch.Adm, ch.Bdm[:, :1], np.eye(2), np.zeros((2, 1)),
-                      ["r"], ["xm", "xm_dot"])
-    stage = linear("stage", Ad, Bd, [[1.0, 0.0]], [[0.0, 0.0]], ["v", "f"], ["x"])
-
-    def sensor_upd(t, s, u, p):
-        s = s.copy()
-        sensor_step(sens_p, s, u[0], u[1])
-        return s
-
-    def sensor_out(t, s, u, p):
-        return np.array([sensor_step(sens_p, s.copy(), u[0], u[1])])
-
-    sensor = ct.nlsys(sensor_upd, sensor_out, inputs=["x", "noise"], outputs=["y"],
-                      states=2, dt=dt, name="sensor")
-    x0["sensor"] = np.zeros(2)
-
-    def ctrl_eval(s, u):
-        s = s.copy()
-        v = controller_step(mode, cp, s, u[0], u[1], u[2], u[3], dt)
-        return s, v
-
-    def ctrl_upd(t, s, u, p):
-        s, _ = ctrl_eval(s, u)
-        # RMRAC only (checked in build_interconnect): the applied voltage is not needed.
-        report_saturation(mode, cp, s, u[4] > 0.5, 0.0, dt)
-        return s
-
-    def ctrl_out(t, s, u, p):
-        s, v = ctrl_eval(s, u)
-        if mode == MODES["rmrac"]:
-            return np.array([v, s[0], s[1], s[2], s[6]])
-        return np.array([v, 0.0, 0.0, 0.0, 0.0])
-
-    cs0 = ch.cs.copy()
-    ctrl = ct.nlsys(ctrl_upd, ctrl_out, inputs=["r", "xm", "xm_dot", "y", "sat"],
-                    outputs=["u", "phi0", "phi1", "phi2", "e_hat"], states=cs0.shape[0],
-                    dt=dt, name="controller")
-    x0["controller"] = cs0
-
-    def lin_upd(t, s, u, p):
-        s = s.copy()
-        if lin_on:
-            bouc_wen_step(p_obs, s, u[1], dt)
-        return s
-
-    def lin_out(t, s, u, p):
-        u_ff = linearize(p_obs, s, u[0]) if lin_on else u[0]
-        return np.array([u_ff, lin_upd(t, s, u, p)[0]])
-
-    lin = ct.nlsys(lin_upd, lin_out, inputs=["u", "u_a"], outputs=["u_ff", "h_hat"],
-                   states=2, dt=dt, name="linearizer")
-    x0["linearizer"] = np.zeros(2)
-
-    def amp_out(t, s, u, p):
-        u_a, sat = amplifier_step(amp_p, u[0])
-        return np.array([u_a, 1.0 if sat else 0.0])
-
-    amp = ct.nlsys(None, amp_out, inputs=["u_ff"], outputs=["u_a", "sat"], dt=dt,
-                   name="amplifier")
-
-    def act_upd(t, s, u, p):
-        s = s.copy()
-        bouc_wen_step(p_act, s, u[0], dt)
-        return s
-
-    def act_out(t, s, u, p):
-        h = bouc_wen_step(p_act, s.copy(), u[0], dt)
-        return np.array([h, actuator_displacement(p_act, u[0], h) / kv])
-
-    act = ct.nlsys(act_upd, act_out, inputs=["u_a"], outputs=["h", "v"], states=2, dt=dt,
-                   name="actuator")
-    x0["actuator"] = np.zeros(2)
-
-    blocks = [sensor, shaper, refmodel, ctrl, lin, amp, act, stage]
-    outlist = ["r", "xm", "x", "y", "u", "u_a", "h", "h_hat", "phi0", "phi1", "phi2",
-               "e_hat", "sat"]
-    loop = ct.interconnect(blocks, inplist=["x_d", "f", "noise"], outlist=outlist, dt=dt,
-                           name="piezoscan_loop")
-    X0 = np.concatenate([x0.get(b.name, np.zeros(0)) for b in blocks])
-    return loop, X0
-
-
-def run_interconnect(config: LoopConfig, x_d: np.ndarray, system=None) -> np.ndarray:
-    """Output array (n x 13) of the python-control loop (``input_output_response``)."""
-    import control as ct
-
-    loop, X0 = system if system is not None else build_interconnect(config)
-    n = len(x_d)
-    T = np.arange(n) * config.sample_time
-    U = np.vstack([x_d, np.zeros(n), config.sensor.noise(n)])
-    resp = ct.input_output_response(loop, T, U, X0)
-    return np.asarray(resp.outputs).T
+def run_blocks(config: LoopConfig, x_d: np.ndarray) -> np.ndarray:
+    """Output array (n x 13) of the plain-Python loop over the block objects (ObjectLoop)."""
+    return ObjectLoop(config).run(x_d).as_array()[:, 2:]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -427,7 +236,7 @@ def measure(quick: bool = False, log=print) -> dict:
     t = best_time(lambda: run_blocks(config, x_py), rep_slow)
     res["python_blocks"] = {"steps": n_py, "time_s": t, "steps_per_s": n_py / t}
     log(f"python-control interconnect, {n_ctl} steps x {rep_ctl}...")
-    system = build_interconnect(config)
+    system = loop_interconnect(config)
     x_ctl = x_fast[:n_ctl]
     t = best_time(lambda: run_interconnect(config, x_ctl, system), rep_ctl)
     res["python_control"] = {"steps": n_ctl, "time_s": t, "steps_per_s": n_ctl / t}

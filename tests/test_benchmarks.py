@@ -1,32 +1,29 @@
-"""The speed benchmark compares like with like: every implementation gives the same signals.
+"""The speed benchmark compares like with like: the C loop gives the signals of simulate().
 
-benchmarks/bench_loop.py times the compiled loop against a C re-implementation, a
-python-control interconnect and a plain-Python loop over the block objects. These tests prove,
-on short records, that those produce the signals of ``piezoscan.loop.simulate`` (the C loop
-bit for bit). Nothing here is timed.
+benchmarks/bench_loop.py times the compiled loop against a C re-implementation (benchmarks/
+loop_c), the python-control interconnect (piezoscan.interconnect, tested in
+tests/test_interconnect.py) and the loop over the block objects (piezoscan.object_loop, tested
+in tests/test_loop.py and tests/control/test_base.py). These tests prove, on short records,
+that the C loop produces the signals of ``piezoscan.loop.simulate`` bit for bit, and check the
+benchmark's table.
+Nothing here is timed. pytest finds ``bench_loop`` through ``pythonpath`` in pyproject.toml.
 """
 
 from __future__ import annotations
 
-import importlib.util
 from dataclasses import replace
-from pathlib import Path
 
+import bench_loop
 import numpy as np
 import pytest
 
 from piezoscan.loop import simulate
 from piezoscan.stage import SensorParams
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_loop.py"
-
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_loop", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return bench_loop
 
 
 def reference(bench, config, x_d) -> np.ndarray:
@@ -78,28 +75,6 @@ def test_c_loop_leaves_the_states_where_the_compiled_kernel_leaves_them(bench):
     for i, (sa, sb) in enumerate(zip(a, b, strict=True)):
         if isinstance(sa, np.ndarray):
             assert np.array_equal(sa, sb), f"argument {i}"
-
-
-def test_python_control_interconnect_gives_the_signals_of_simulate(bench):
-    config = bench.default_config()
-    x_d = bench.desired(150, config)  # past the ZVD's 40-sample delay, RMRAC adapting
-    got = bench.run_interconnect(config, x_d)
-    want = reference(bench, config, x_d)
-    assert np.max(np.abs(want[:, 2])) > 1e-7  # the stage has moved
-    # Linear blocks are python-control state-space systems: equal to rounding.
-    assert_signals_close(bench, got, want, rtol=1e-12)
-
-
-def test_plain_python_loop_over_the_blocks_gives_the_signals_of_simulate(bench):
-    config = bench.default_config()
-    x_d = bench.desired(2000, config)
-    got = bench.run_blocks(config, x_d)
-    want = reference(bench, config, x_d)
-    h = bench.COLUMNS.index("h")
-    others = [j for j in range(len(bench.COLUMNS)) if j != h]
-    assert np.array_equal(got[:, others], want[:, others])
-    # h is recovered from the actuator displacement, so equal to rounding only.
-    assert_signals_close(bench, got, want, rtol=1e-12)
 
 
 def test_benchmark_table_applies_the_issue_targets(bench):

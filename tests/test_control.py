@@ -15,7 +15,8 @@ import pytest
 from scipy.signal import cont2discrete
 
 from piezoscan.control import PAPER_GAINS, PID, RMRAC, PIDParams, RMRACParams
-from piezoscan.control.rmrac import S_EHAT, paper_reference_model
+from piezoscan.control.reference_model import ReferenceModel, paper_reference_model
+from piezoscan.control.rmrac import S_YPREV
 from piezoscan.metrics import mace
 
 DT = 2e-5
@@ -39,6 +40,14 @@ def _discrete(a0, a1, b0, dt):
     B = np.array([[0.0], [b0]])
     Ad, Bd, *_ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), dt, method="zoh")
     return Ad, Bd[:, 0]
+
+
+def _rmrac_sample(ctrl, ref, r, y, saturated=False):
+    """One sample of RMRAC with its reference model; ``saturated`` is the previous sample's."""
+    ctrl.report(saturated, 0.0)
+    u = ctrl.step(r, ref.x, ref.x_dot, y)
+    ref.step(r)
+    return u
 
 
 # --------------------------------------------------------------------------------------------
@@ -133,24 +142,25 @@ Y_SEQ = [0.0, 3e-9, 1.2e-8, 4e-8, 1.5e-6, 2.0e-6]  # e_hat changes sign along th
 def test_rmrac_step_matches_hand_computation_of_math_md_laws(fc):
     gains, lam, ks = (0.9, 2e-7, 1e-4), (5000.0, 3000.0, 1000.0), 0.3
     params = RMRACParams(initial_gains=gains, adaptation_rates=lam, ks=ks, velocity_cutoff_hz=fc)
-    ctrl = RMRAC(params, sample_time=DT)
+    ctrl, ref = RMRAC(params, sample_time=DT), ReferenceModel(sample_time=DT)
     u_ref, phi_ref, ehat_ref = _hand_rmrac(R_SEQ, Y_SEQ, gains, lam, ks, fc)
     assert np.any(ehat_ref > 0) and np.any(ehat_ref < 0)
     for k in range(len(R_SEQ)):
-        u = ctrl.step(R_SEQ[k], Y_SEQ[k])
+        u = _rmrac_sample(ctrl, ref, R_SEQ[k], Y_SEQ[k])
         assert u == pytest.approx(u_ref[k], rel=1e-12)
         np.testing.assert_allclose(ctrl.gains, phi_ref[k], rtol=1e-12)
-        assert ctrl.state[S_EHAT] == pytest.approx(ehat_ref[k], rel=1e-12)
+        assert ctrl.e_hat == pytest.approx(ehat_ref[k], rel=1e-12)
 
 
 def test_rmrac_adaptation_frozen_while_saturated():
     gains = (0.9, 2e-7, 1e-4)
     frozen = [False, True, True, False, True, False]
     ctrl = RMRAC(RMRACParams(initial_gains=gains), sample_time=DT)
+    ref = ReferenceModel(sample_time=DT)
     u_ref, phi_ref, _ = _hand_rmrac(R_SEQ, Y_SEQ, gains, (5000.0,) * 3, 0.3, 5000.0, frozen=frozen)
     before = ctrl.gains
     for k in range(len(R_SEQ)):
-        u = ctrl.step(R_SEQ[k], Y_SEQ[k], saturated=frozen[k])
+        u = _rmrac_sample(ctrl, ref, R_SEQ[k], Y_SEQ[k], saturated=frozen[k])
         assert u == pytest.approx(u_ref[k], rel=1e-12)
         np.testing.assert_allclose(ctrl.gains, phi_ref[k], rtol=1e-12)
         if frozen[k]:
@@ -158,8 +168,9 @@ def test_rmrac_adaptation_frozen_while_saturated():
         before = ctrl.gains
     # with freezing off the saturation flag is ignored
     loose = RMRAC(RMRACParams(initial_gains=gains, freeze_on_saturation=False), sample_time=DT)
+    loose_ref = ReferenceModel(sample_time=DT)
     for k in range(3):
-        loose.step(R_SEQ[k], Y_SEQ[k], saturated=True)
+        _rmrac_sample(loose, loose_ref, R_SEQ[k], Y_SEQ[k], saturated=True)
     _, phi_free, _ = _hand_rmrac(R_SEQ[:3], Y_SEQ[:3], gains, (5000.0,) * 3, 0.3, 5000.0)
     np.testing.assert_allclose(loose.gains, phi_free[-1], rtol=1e-12)
     assert not np.array_equal(loose.gains, np.array(gains))
@@ -178,21 +189,24 @@ def test_rmrac_boundary_layer_saturates_at_ks():
         # First sample from rest: xm = xm' = 0, y = -e -> velocity -e/dt, e' = e/dt.
         y = -e
         e_hat = P21 * e + _p_closed_form()[1, 1] * (e / DT)
-        u = ctrl.step(0.0, y)
+        u = _rmrac_sample(ctrl, ReferenceModel(sample_time=DT), 0.0, y)
         assert u == pytest.approx(ks * min(1.0, max(-1.0, e_hat / eps)), rel=1e-12, abs=1e-15)
         assert abs(u) <= ks
     # pure sgn without a boundary layer
     ctrl = RMRAC(RMRACParams(ks=ks, adaptation_rates=(0.0, 0.0, 0.0)), sample_time=DT)
-    assert ctrl.step(0.0, -1e-12) == ks
+    assert _rmrac_sample(ctrl, ReferenceModel(sample_time=DT), 0.0, -1e-12) == ks
 
 
 def test_rmrac_reset_restores_initial_gains_and_reference():
     ctrl = RMRAC(RMRACParams(initial_gains=PAPER_GAINS), sample_time=DT)
+    ref = ReferenceModel(sample_time=DT)
     for k in range(len(R_SEQ)):
-        ctrl.step(R_SEQ[k], Y_SEQ[k])
+        _rmrac_sample(ctrl, ref, R_SEQ[k], Y_SEQ[k])
     ctrl.reset(y0=1e-6)
+    ref.reset(x=1e-6)
     np.testing.assert_array_equal(ctrl.gains, PAPER_GAINS)
-    assert ctrl.xm == 1e-6
+    assert ref.x == 1e-6
+    assert ctrl.state[S_YPREV] == 1e-6  # no velocity kick at the first sample after reset
 
 
 @pytest.mark.parametrize("ks", [0.0, 0.3])
@@ -204,13 +218,13 @@ def test_rmrac_tracking_error_decreases_on_nominal_plant(ks):
     t = np.arange(n) * dt
     x_d = 5e-6 * (1.0 - np.cos(2.0 * np.pi * 20.0 * t))
     Ad, Bd = _discrete(A0, A1, B0, dt)  # the continuous plant, sampled exactly (ZOH)
-    ctrl = RMRAC(RMRACParams(ks=ks), sample_time=dt)
+    ctrl, ref = RMRAC(RMRACParams(ks=ks), sample_time=dt), ReferenceModel(sample_time=dt)
     r_scale = BM0 / AM0
     x = np.zeros(2)
     xs, xms = np.empty(n), np.empty(n)
     for k in range(n):
-        xs[k], xms[k] = x[0], ctrl.xm
-        u = ctrl.step(x_d[k] / r_scale, x[0])
+        xs[k], xms[k] = x[0], ref.x
+        u = _rmrac_sample(ctrl, ref, x_d[k] / r_scale, x[0])
         x = Ad @ x + Bd * u
     m = n // 5
     first = mace(xs[:m], xms[:m])
@@ -232,13 +246,13 @@ def _unlimited(**kw) -> PIDParams:
 
 def test_pid_proportional_part_is_35_volts_per_micrometre():
     pid = PID(_unlimited(ki=0.0, kd=0.0), sample_time=DT)
-    assert pid.step(x_ref=1e-6, y=0.0) == pytest.approx(35.0, rel=1e-14)
-    assert pid.step(x_ref=3e-6, y=1e-6) == pytest.approx(70.0, rel=1e-12)
+    assert pid.step(0.0, 1e-6, 0.0, 0.0) == pytest.approx(35.0, rel=1e-14)
+    assert pid.step(0.0, 3e-6, 0.0, 1e-6) == pytest.approx(70.0, rel=1e-12)
 
 
 def test_pid_integral_grows_at_ki_e_dt():
     pid = PID(_unlimited(kp=0.0, kd=0.0), sample_time=DT)
-    u = np.array([pid.step(1e-6, 0.0) for _ in range(100)])
+    u = np.array([pid.step(0.0, 1e-6, 0.0, 0.0) for _ in range(100)])
     # u_k = ki * e * dt * k (forward Euler: the output uses the integral before this sample)
     np.testing.assert_allclose(u, KI * 1.0 * DT * np.arange(100), rtol=1e-12, atol=1e-12)
     assert pid.integral == pytest.approx(KI * DT * 100, rel=1e-12)
@@ -247,7 +261,7 @@ def test_pid_integral_grows_at_ki_e_dt():
 def test_pid_derivative_is_backward_difference():
     pid = PID(_unlimited(kp=0.0, ki=0.0), sample_time=DT)
     e_um = np.array([0.0, 0.5, 1.5, 1.5, 0.7, -0.2])
-    u = np.array([pid.step(e * 1e-6, 0.0) for e in e_um])
+    u = np.array([pid.step(0.0, e * 1e-6, 0.0, 0.0) for e in e_um])
     expected = KD * np.diff(np.r_[0.0, e_um]) / DT
     np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-9)
 
@@ -257,7 +271,7 @@ def test_pid_equals_discrete_transfer_function_used_for_stability():
     n = 400
     e = np.random.default_rng(11).normal(0.0, 1e-6, n)
     pid = PID(_unlimited(), sample_time=DT)
-    u = np.array([pid.step(ek, 0.0) for ek in e])
+    u = np.array([pid.step(0.0, ek, 0.0, 0.0) for ek in e])
     Cd = _discrete_pid(DT)
     resp = control.forced_response(Cd, T=np.arange(n) * DT, U=e)
     np.testing.assert_allclose(u, np.squeeze(resp.outputs), rtol=0.0, atol=1e-9 * np.abs(u).max())
@@ -265,13 +279,13 @@ def test_pid_equals_discrete_transfer_function_used_for_stability():
 
 def test_pid_output_limits():
     pid = PID(PIDParams(), sample_time=DT)
-    assert pid.step(1e-3, 0.0) == 150.0
+    assert pid.step(0.0, 1e-3, 0.0, 0.0) == 150.0
     pid.reset()
-    assert pid.step(-1e-3, 0.0) == 0.0
+    assert pid.step(0.0, -1e-3, 0.0, 0.0) == 0.0
     pid = PID(PIDParams(u_min=-20.0, u_max=20.0, ki=0.0, kd=0.0), sample_time=DT)
-    assert pid.step(0.3e-6, 0.0) == pytest.approx(10.5)
-    assert pid.step(1e-6, 0.0) == 20.0
-    assert pid.step(-1e-6, 0.0) == -20.0
+    assert pid.step(0.0, 0.3e-6, 0.0, 0.0) == pytest.approx(10.5)
+    assert pid.step(0.0, 1e-6, 0.0, 0.0) == 20.0
+    assert pid.step(0.0, -1e-6, 0.0, 0.0) == -20.0
 
 
 def _windup_run(tracking_time, n_high, n_low):
@@ -279,11 +293,11 @@ def _windup_run(tracking_time, n_high, n_low):
     pid = PID(PIDParams(kd=0.0, tracking_time=tracking_time), sample_time=DT)
     integral = np.empty(n_high)
     for k in range(n_high):
-        assert pid.step(10e-6, 0.0) == 150.0
+        assert pid.step(0.0, 10e-6, 0.0, 0.0) == 150.0
         integral[k] = pid.integral
     recovered = None
     for k in range(n_low):
-        if pid.step(-1e-6, 0.0) < 150.0:
+        if pid.step(0.0, -1e-6, 0.0, 0.0) < 150.0:
             recovered = k
             break
     return integral, recovered
@@ -315,32 +329,33 @@ def test_pid_anti_windup_keeps_integral_bounded_and_recovers_fast():
 def test_pid_anti_windup_sign_with_saturation_low():
     pid = PID(PIDParams(kd=0.0), sample_time=DT)
     for _ in range(2000):
-        assert pid.step(-10e-6, 0.0) == 0.0
+        assert pid.step(0.0, -10e-6, 0.0, 0.0) == 0.0
     # saturated low: the integral is bled upwards, not wound further down without bound
     i_ss = KI * (-10.0) * (KP / KI) + 0.0 - KP * (-10.0)  # = 0 V
     assert abs(pid.integral - i_ss) < 1e-6
-    assert pid.step(1e-6, 0.0) > 0.0
+    assert pid.step(0.0, 1e-6, 0.0, 0.0) > 0.0
 
 
 def test_pid_derivative_on_measurement_has_no_kick_on_reference_step():
     on_meas = PID(_unlimited(ki=0.0, derivative_on_measurement=True), sample_time=DT)
     on_err = PID(_unlimited(ki=0.0), sample_time=DT)
     for _ in range(5):
-        on_meas.step(0.0, 0.0)
-        on_err.step(0.0, 0.0)
-    assert on_meas.step(1e-6, 0.0) == pytest.approx(KP * 1.0, rel=1e-12)  # no kick
-    assert on_err.step(1e-6, 0.0) == pytest.approx(KP + KD * 1.0 / DT, rel=1e-12)  # 75 V
+        on_meas.step(0.0, 0.0, 0.0, 0.0)
+        on_err.step(0.0, 0.0, 0.0, 0.0)
+    assert on_meas.step(0.0, 1e-6, 0.0, 0.0) == pytest.approx(KP * 1.0, rel=1e-12)  # no kick
+    assert on_err.step(0.0, 1e-6, 0.0, 0.0) == pytest.approx(KP + KD * 1.0 / DT, rel=1e-12)  # 75 V
     # but it still damps a moving measurement: -KD dy/dt
-    assert on_meas.step(1e-6, 0.5e-6) == pytest.approx(KP * 0.5 - KD * 0.5 / DT, rel=1e-12)
+    expected = KP * 0.5 - KD * 0.5 / DT
+    assert on_meas.step(0.0, 1e-6, 0.0, 0.5e-6) == pytest.approx(expected, rel=1e-12)
 
 
 def test_pid_reset_clears_integral():
     pid = PID(PIDParams(), sample_time=DT)
     for _ in range(10):
-        pid.step(1e-7, 0.0)
+        pid.step(0.0, 1e-7, 0.0, 0.0)
     pid.reset()
     assert pid.integral == 0.0
-    assert pid.step(0.0, 0.0) == 0.0
+    assert pid.step(0.0, 0.0, 0.0, 0.0) == 0.0
 
 
 @pytest.mark.parametrize(

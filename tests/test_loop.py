@@ -1,10 +1,8 @@
 """Tests of piezoscan.loop: the compiled loop equals the block objects stepped in Python.
 
-The reference is the signal path of MATH.md / DESIGN.md written out here with the public block
-objects (InputShaper, RMRAC / PID, Linearizer, Amplifier, Actuator, StageAxis, Sensor), one
-sample at a time, in the order of loop.run_kernel: y is measured from the stage state at the
-start of the sample; the stage is driven by v = x_pa / kv with x_pa = kv u_a + x0 + h, h the
-hysteresis after the voltage jump.
+The reference is piezoscan.object_loop.ObjectLoop: the signal path written with the public
+block objects (InputShaper, ReferenceModel, RMRAC / PID / OpenLoop, Linearizer, Amplifier,
+Actuator, StageAxis, Sensor), one sample at a time, in the order of loop.run_kernel.
 """
 
 import csv
@@ -13,9 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from piezoscan.control import PAPER_GAINS, PID, RMRAC, FeedforwardParams, RMRACParams
-from piezoscan.control.rmrac import S_EHAT
-from piezoscan.hysteresis import Actuator, BoucWenParams, Linearizer
+from piezoscan.control import PAPER_GAINS, FeedforwardParams, RMRACParams
+from piezoscan.hysteresis import BoucWenParams
 from piezoscan.loop import (
     SIGNALS,
     ControllerChain,
@@ -24,9 +21,9 @@ from piezoscan.loop import (
     shaper_for,
     simulate,
 )
+from piezoscan.object_loop import ObjectLoop
 from piezoscan.references import sine, square, time_vector
-from piezoscan.shaping import InputShaper
-from piezoscan.stage import Amplifier, AmplifierParams, Sensor, SensorParams, StageAxis
+from piezoscan.stage import AmplifierParams, SensorParams, StageAxis
 
 FS = 50e3
 N = 1500  # 30 ms
@@ -37,58 +34,6 @@ def _x_d(kind: str = "sine") -> np.ndarray:
     if kind == "square":
         return square(t, 50.0, 1e-6, 9e-6)
     return sine(t, 60.0, 0.5e-6, 10e-6)
-
-
-def _object_loop(cfg: LoopConfig, x_d: np.ndarray) -> dict[str, np.ndarray]:
-    """The loop of one axis from the block objects, one sample at a time."""
-    dt = cfg.sample_time
-    shaper = InputShaper(cfg.shaper_taps())
-    rmrac = RMRAC(cfg.rmrac, sample_time=dt)
-    pid = PID(cfg.pid, sample_time=dt)
-    reference = StageAxis(cfg.rmrac.reference, sample_time=dt)  # for pid / open loop
-    lin = Linearizer(cfg.observer_params, sample_time=dt)
-    amp = Amplifier(cfg.amplifier)
-    act = Actuator(cfg.actuator, sample_time=dt)
-    stage = StageAxis(cfg.stage, sample_time=dt)
-    sensor = Sensor(cfg.sensor, sample_time=dt)
-    kv, x0 = cfg.actuator.kv, cfg.actuator.x0
-    out = {name: np.zeros(x_d.shape[0]) for name in SIGNALS if name not in ("t", "x_d")}
-    saturated = False
-    for k in range(x_d.shape[0]):
-        x = stage.x
-        y = sensor.step(x)
-        r = shaper.step(x_d[k]) / cfg.rmrac.r_scale
-        if cfg.controller == "rmrac":
-            x_m = rmrac.xm
-            u = rmrac.step(r, y, saturated)
-            out["phi0"][k], out["phi1"][k], out["phi2"][k] = rmrac.gains
-            out["e_hat"][k] = rmrac.state[S_EHAT]
-        else:
-            x_m = reference.x
-            reference.step(r)
-            u = pid.step(x_m, y) if cfg.controller == "pid" else cfg.feedforward_params.gain * r
-        u_ff = lin.step(u) if cfg.linearize else u
-        u_a = amp.step(u_ff)
-        saturated = amp.saturated
-        if saturated and cfg.controller == "pid":
-            pid.track(u_a + (u - u_ff))
-        if cfg.linearize:
-            lin.observe(u_a)
-        x_pa = act.step(u_a)
-        stage.step(x_pa / kv)
-        for name, val in (
-            ("r", r),
-            ("x_m", x_m),
-            ("x", x),
-            ("y", y),
-            ("u", u),
-            ("u_a", u_a),
-            ("h", x_pa - kv * u_a - x0),
-            ("h_hat", lin.h_hat),
-            ("saturated", float(saturated)),
-        ):
-            out[name][k] = val
-    return out
 
 
 CASES = {
@@ -127,16 +72,10 @@ def test_simulate_equals_block_objects_stepped_in_python(case):
     cfg = CASES[case]
     x_d = _x_d("square" if "square" in case else "sine")
     res = simulate(cfg, x_d)
-    ref = _object_loop(cfg, x_d)
-    for name, expected in ref.items():
-        got = getattr(res, name)
-        scale = max(float(np.max(np.abs(expected))), 1e-300)
-        np.testing.assert_allclose(
-            got, expected, rtol=1e-12, atol=1e-12 * scale, err_msg=f"signal {name} ({case})"
-        )
-    # The states that are copied, not recomputed, are bit-identical.
-    for name in ("r", "x_m", "x", "y", "u", "u_a", "h_hat", "saturated"):
-        assert np.array_equal(getattr(res, name), ref[name]), name
+    ref = ObjectLoop(cfg).run(x_d)
+    # Every signal, bit for bit: the objects run the kernels the compiled loop inlines.
+    for name in SIGNALS:
+        assert np.array_equal(getattr(res, name), getattr(ref, name)), f"{name} ({case})"
     np.testing.assert_array_equal(res.x_d, x_d)
     np.testing.assert_allclose(res.t, np.arange(N) / FS, rtol=1e-15)
     if case == "rmrac_saturating_mismatched":

@@ -201,6 +201,17 @@ def actuator_displacement(p: np.ndarray, u: float, h: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def actuator_drive(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> tuple[float, float]:
+    """One sample of the actuator at applied voltage ``u`` (V): (h (m), stage drive v (V)).
+
+    The platform is driven by the actuator displacement expressed in volts (eqs. 3-5 with
+    41): v = x_PA / kv = u + (x0 + h) / kv, with h just after the voltage jump.
+    """
+    h = bouc_wen_step(p, s, u, dt)
+    return h, actuator_displacement(p, u, h) / p[P_KV]
+
+
+@njit(cache=True, inline="always")
 def linearize(p_obs: np.ndarray, s_obs: np.ndarray, u: float) -> float:
     """Feedforward linearisation, eq (8): u_ff = u - h_hat / kv_hat."""
     return u - s_obs[S_H] / p_obs[P_KV]
@@ -265,6 +276,10 @@ class Actuator(_BoucWenBlock):
         """Apply voltage ``u`` for one sample; return the actuator displacement (m)."""
         h = bouc_wen_step(self._p, self.state, float(u), self.sample_time)
         return actuator_displacement(self._p, float(u), h)
+
+    def drive(self, u: float) -> tuple[float, float]:
+        """Apply voltage ``u`` for one sample; return (h (m), stage drive v = x_PA / kv (V))."""
+        return actuator_drive(self._p, self.state, float(u), self.sample_time)
 
     def simulate(self, u: np.ndarray) -> np.ndarray:
         """Actuator displacement (m) for a voltage record, as :meth:`step` would give it.

@@ -25,12 +25,13 @@ from pathlib import Path
 import numpy as np
 
 from ._jit import njit
-from .control.dispatch import controller_step, report_saturation
+from .control.base import Controller
+from .control.dispatch import CONTROLLER_CLASSES, controller_step, report_saturation
 from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams
 from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
-from .hysteresis import P_KV, BoucWenParams, actuator_displacement, bouc_wen_step, linearize
+from .hysteresis import BoucWenParams, actuator_drive, bouc_wen_step, linearize
 from .shaping import SHAPERS, InputShaper, design, digitize, fir_step
 from .stage import (
     AmplifierParams,
@@ -143,14 +144,10 @@ class LoopConfig:
         amps, times = design(self.shaper, model.natural_frequency_hz, model.zeta)
         return digitize(amps, times, self.sample_rate_hz, method=self.shaper_method)
 
-    def controller_params(self) -> tuple[np.ndarray, np.ndarray]:
-        """(parameter vector, initial state) of the selected controller's kernel."""
-        dt = self.sample_time
-        if self.controller == "rmrac":
-            return self.rmrac.as_array(dt), self.rmrac.initial_state()
-        if self.controller == "pid":
-            return self.pid.as_array(dt), self.pid.initial_state()
-        return self.feedforward_params.as_array(), np.zeros(1)
+    def make_controller(self) -> Controller:
+        """A new object of the selected controller, at rest (its kernel arrays inside)."""
+        params = {"rmrac": self.rmrac, "pid": self.pid, "open": self.feedforward_params}
+        return CONTROLLER_CLASSES[self.controller](params[self.controller], self.sample_time)
 
     @property
     def feedforward_params(self) -> FeedforwardParams:
@@ -181,13 +178,6 @@ def controller_chain_step(
     # The applied voltage as a controller output: undo the linearizer's offset.
     report_saturation(mode, cp, cs, saturated, u_a + (u - u_ff), dt)
     return r, xm, u, u_a, saturated
-
-
-@njit(cache=True, inline="always")
-def actuator_drive(p_act, s_act, u_a, dt):
-    """Actuator of one sample: (hysteresis h (m), stage drive v = x_pa / kv (V))."""
-    h = bouc_wen_step(p_act, s_act, u_a, dt)
-    return h, actuator_displacement(p_act, u_a, h) / p_act[P_KV]
 
 
 @njit(cache=True, inline="always")
@@ -322,7 +312,8 @@ class ChainArrays:
         self.Adm, self.Bdm = config.rmrac.reference.discretize(dt)
         self.s_ref = np.zeros(2)
         self.mode = MODES[config.controller]
-        self.cp, self.cs = config.controller_params()
+        self.controller = config.make_controller()
+        self.cp, self.cs = self.controller.param_array, self.controller.state
         self.lin_on = bool(config.linearize)
         self.p_obs = config.observer_params.as_array()
         self.s_obs = np.zeros(2)
@@ -332,7 +323,7 @@ class ChainArrays:
         """Every state back to rest (gains to their initial values)."""
         self.shaper_buf[:] = 0.0
         self.s_ref[:] = 0.0
-        self.cs[:] = self.config.controller_params()[1]
+        self.controller.reset()
         self.s_obs[:] = 0.0
 
 
@@ -396,18 +387,8 @@ def simulate(
         Every signal of the run. The same configuration (seed included) gives the same
         result, bit for bit.
     """
-    x_d = np.ascontiguousarray(x_d, dtype=float)
-    if x_d.ndim != 1 or x_d.shape[0] < 2:
-        raise ValueError(f"x_d must be a 1-D array of at least 2 samples, got shape {x_d.shape}")
-    if not np.all(np.isfinite(x_d)):
-        raise ValueError("x_d contains NaN or infinite values")
+    x_d, f = check_record(x_d, disturbance)
     n = x_d.shape[0]
-    if disturbance is None:
-        f = np.zeros(n)
-    else:
-        f = np.ascontiguousarray(disturbance, dtype=float)
-        if f.shape != x_d.shape or not np.all(np.isfinite(f)):
-            raise ValueError("disturbance must be finite and have the shape of x_d")
     dt = config.sample_time
     chain = ChainArrays(config)
     p_act = config.actuator.as_array()
@@ -424,6 +405,27 @@ def simulate(
         chain.amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
     )
     return result_from_output(config, x_d, out)
+
+
+def check_record(
+    x_d: np.ndarray, disturbance: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(x_d, f) as contiguous float arrays, or ``ValueError`` naming what is wrong.
+
+    ``x_d`` must be 1-D with at least 2 finite samples; ``disturbance`` (zeros when None) finite
+    and of the same shape.
+    """
+    x_d = np.ascontiguousarray(x_d, dtype=float)
+    if x_d.ndim != 1 or x_d.shape[0] < 2:
+        raise ValueError(f"x_d must be a 1-D array of at least 2 samples, got shape {x_d.shape}")
+    if not np.all(np.isfinite(x_d)):
+        raise ValueError("x_d contains NaN or infinite values")
+    if disturbance is None:
+        return x_d, np.zeros(x_d.shape[0])
+    f = np.ascontiguousarray(disturbance, dtype=float)
+    if f.shape != x_d.shape or not np.all(np.isfinite(f)):
+        raise ValueError("disturbance must be finite and have the shape of x_d")
+    return x_d, f
 
 
 def result_from_output(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> LoopResult:
@@ -454,8 +456,9 @@ __all__ = [
     "simulate",
     "controller_chain_step",
     "plant_step",
-    "actuator_drive",
     "result_from_output",
+    "check_record",
+    "N_OUT",
     "run_kernel",
     "open_loop_gain",
     "shaper_for",

@@ -203,6 +203,11 @@ class StageAxis:
         """Current position, m."""
         return float(self.state[0])
 
+    @property
+    def x_dot(self) -> float:
+        """Current velocity, m/s."""
+        return float(self.state[1])
+
     def step(self, v: float, f: float = 0.0) -> float:
         """Hold input ``v`` (V) and disturbance ``f`` for one sample; return the position (m)."""
         second_order_step(self.Ad, self.Bd, self.state, float(v), float(f))

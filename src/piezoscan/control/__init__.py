@@ -17,8 +17,12 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "RMRAC": ".rmrac",
     "RMRACParams": ".rmrac",
     "FeedforwardParams": ".feedforward",
+    "OpenLoop": ".feedforward",
+    "Controller": ".base",
+    "CONTROLLER_CLASSES": ".dispatch",
+    "ReferenceModel": ".reference_model",
     "controller_step": ".dispatch",
-    "paper_reference_model": ".rmrac",
+    "paper_reference_model": ".reference_model",
     "report_saturation": ".dispatch",
 })
 __all__ = __dir__()

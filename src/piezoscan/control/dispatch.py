@@ -1,12 +1,20 @@
-"""Dispatch between the controllers' kernels inside compiled code (codes of :mod:`.registry`)."""
+"""Dispatch between the controllers' kernels inside compiled code (codes of :mod:`.registry`).
+
+Every controller kernel has the signatures of :mod:`.base`, so the dispatch is a choice of
+kernel and nothing else.
+"""
 
 from __future__ import annotations
 
 from .._jit import njit
-from .feedforward import feedforward_step
-from .pid import pid_step, pid_track
+from .base import Controller
+from .feedforward import OpenLoop, feedforward_report, feedforward_step
+from .pid import PID, pid_report, pid_step
 from .registry import PID_MODE, RMRAC_MODE
-from .rmrac import S_SAT, rmrac_step
+from .rmrac import RMRAC, rmrac_report, rmrac_step
+
+CONTROLLER_CLASSES: dict[str, type[Controller]] = {c.name: c for c in (OpenLoop, PID, RMRAC)}
+"""Controller name -> object class (the names of :data:`.registry.MODES`)."""
 
 
 @njit(cache=True, inline="always")
@@ -15,18 +23,20 @@ def controller_step(mode: int, p, s, r: float, xm: float, xm_dot: float, y: floa
     if mode == RMRAC_MODE:
         return rmrac_step(p, s, r, xm, xm_dot, y, dt)
     if mode == PID_MODE:
-        return pid_step(p, s, xm, y, dt)
-    return feedforward_step(p, r)
+        return pid_step(p, s, r, xm, xm_dot, y, dt)
+    return feedforward_step(p, s, r, xm, xm_dot, y, dt)
 
 
 @njit(cache=True, inline="always")
 def report_saturation(mode: int, p, s, saturated: bool, u_applied: float, dt: float) -> None:
-    """Tell the controller what the amplifier did with its output.
+    """Tell the controller ``mode`` what the amplifier did with its output.
 
     RMRAC freezes adaptation at the next sample while saturated; the PID back-calculates its
     integral toward ``u_applied``, the applied voltage expressed as a controller output.
     """
     if mode == RMRAC_MODE:
-        s[S_SAT] = 1.0 if saturated else 0.0
-    elif mode == PID_MODE and saturated:
-        pid_track(p, s, u_applied, dt)
+        rmrac_report(p, s, saturated, u_applied, dt)
+    elif mode == PID_MODE:
+        pid_report(p, s, saturated, u_applied, dt)
+    else:
+        feedforward_report(p, s, saturated, u_applied, dt)

@@ -8,6 +8,7 @@ import numpy as np
 
 from .._jit import njit
 from ..validation import check_finite
+from .base import Controller
 
 
 @dataclass(frozen=True)
@@ -26,12 +27,39 @@ class FeedforwardParams:
     def __post_init__(self) -> None:
         check_finite("gain", self.gain)
 
-    def as_array(self) -> np.ndarray:
-        """Parameter vector for the kernel."""
+    def as_array(self, sample_time: float | None = None) -> np.ndarray:
+        """Parameter vector for the kernel (``sample_time`` is not used)."""
         return np.array([self.gain])
+
+    def initial_state(self) -> np.ndarray:
+        """The open loop keeps no state (one unused slot, so every controller has a state)."""
+        return np.zeros(1)
 
 
 @njit(cache=True, inline="always")
-def feedforward_step(p, r: float) -> float:
-    """Open-loop output u = gain * r, V."""
+def feedforward_step(p, s, r: float, xm: float, xm_dot: float, y: float, dt: float) -> float:
+    """Open-loop output u = gain * r, V (the controller signature of :mod:`.base`)."""
     return p[0] * r
+
+
+@njit(cache=True, inline="always")
+def feedforward_report(p, s, saturated: bool, u_applied: float, dt: float) -> None:
+    """The open loop ignores the amplifier."""
+
+
+class OpenLoop(Controller):
+    """Open loop, u = gain * r, with the controller interface of :class:`.base.Controller`.
+
+    Examples
+    --------
+    >>> ctrl = OpenLoop(FeedforwardParams(gain=2.0))
+    >>> ctrl.step(r=3.0, x_m=0.0, x_m_dot=0.0, y=0.0)
+    6.0
+    """
+
+    name = "open"
+    _step_kernel = feedforward_step
+    _report_kernel = feedforward_report
+
+    def __init__(self, params: FeedforwardParams | None = None, sample_time: float = 2e-5) -> None:
+        super().__init__(params or FeedforwardParams(), sample_time)

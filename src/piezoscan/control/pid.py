@@ -18,6 +18,7 @@ import numpy as np
 
 from .._jit import njit
 from ..validation import check_ordered, check_positive, check_range
+from .base import Controller
 from .derivative import filtered_difference_step, lowpass_alpha
 
 # Parameter vector layout.
@@ -100,9 +101,10 @@ class PIDParams:
 
 
 @njit(cache=True, inline="always")
-def pid_step(p, s, x_ref: float, y: float, dt: float) -> float:
-    """One sample of the PID; returns the limited output (V). ``s`` is updated in place."""
-    e = p[P_SCALE] * (x_ref - y)
+def pid_step(p, s, r: float, xm: float, xm_dot: float, y: float, dt: float) -> float:
+    """One sample of the PID tracking the reference model's ``xm`` (m); returns the limited
+    output (V). ``s`` is updated in place; ``r`` and ``xm_dot`` are not used."""
+    e = p[P_SCALE] * (xm - y)
     d_input = -p[P_SCALE] * y if p[P_DMEAS] > 0.0 else e
     d = filtered_difference_step(p[P_ALPHA], s, S_DPREV, d_input, dt)
     v = p[P_KP] * e + s[S_INT] + p[P_KD] * d
@@ -114,31 +116,36 @@ def pid_step(p, s, x_ref: float, y: float, dt: float) -> float:
 
 
 @njit(cache=True, inline="always")
-def pid_track(p, s, u_applied: float, dt: float) -> None:
-    """Back-calculate the integral toward the output actually applied (V).
+def pid_report(p, s, saturated: bool, u_applied: float, dt: float) -> None:
+    """Back-calculate the integral toward the output actually applied (V) while saturated.
 
     For saturation downstream of the PID (the amplifier, after the linearizer): ``u_applied``
     is the PID output that would have given the applied voltage. The integral bleeds by
     dt / Tt times the difference, as it does for the PID's own limits.
     """
-    s[S_INT] += dt * p[P_KT] * (u_applied - s[S_OUT])
-    s[S_OUT] = u_applied
+    if saturated:
+        s[S_INT] += dt * p[P_KT] * (u_applied - s[S_OUT])
+        s[S_OUT] = u_applied
 
 
-class PID:
-    """PID controller, one sample at a time.
+class PID(Controller):
+    """PID controller, one sample at a time (the interface of :class:`.base.Controller`).
+
+    It tracks the reference model's position ``x_m`` (the loop's ``x_m``; pass the desired
+    position there to use the PID on its own).
 
     Examples
     --------
     >>> pid = PID(PIDParams(), sample_time=2e-5)
-    >>> u = pid.step(x_ref=1e-6, y=0.0)   # 35 V per um, plus the derivative kick of a step
+    >>> u = pid.step(r=0.0, x_m=1e-6, x_m_dot=0.0, y=0.0)   # 35 V per um, plus the D kick
     """
 
+    name = "pid"
+    _step_kernel = pid_step
+    _report_kernel = pid_report
+
     def __init__(self, params: PIDParams | None = None, sample_time: float = 2e-5) -> None:
-        self.params = params or PIDParams()
-        self.sample_time = check_positive("sample_time", sample_time)
-        self._p = self.params.as_array(self.sample_time)
-        self.state = self.params.initial_state()
+        super().__init__(params or PIDParams(), sample_time)
 
     def reset(self, x_ref0: float = 0.0, y0: float = 0.0) -> None:
         """Clear the integral; start the derivative at the error of (x_ref0, y0) (m)."""
@@ -148,16 +155,3 @@ class PID:
     def integral(self) -> float:
         """Integral part of the output, V."""
         return float(self.state[S_INT])
-
-    def step(self, x_ref: float, y: float) -> float:
-        """Output (V) for reference ``x_ref`` and measurement ``y`` (both m)."""
-        return pid_step(self._p, self.state, float(x_ref), float(y), self.sample_time)
-
-    def track(self, u_applied: float) -> None:
-        """Tell the PID that the stage got ``u_applied`` (V) instead of its last output.
-
-        Call it after :meth:`step` when a limit downstream (the amplifier) clipped the command,
-        so the integral does not wind up; ``u_applied`` is expressed as a PID output.
-        """
-        pid_track(self._p, self.state, float(u_applied), self.sample_time)
-

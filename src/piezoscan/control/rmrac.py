@@ -19,9 +19,11 @@ import numpy as np
 import scipy.linalg
 
 from .._jit import njit
-from ..stage import StageParams, second_order_step
+from ..stage import StageParams
 from ..validation import check_finite, check_positive, check_range
+from .base import Controller
 from .derivative import filtered_difference_step, lowpass_alpha
+from .reference_model import paper_reference_model
 
 PAPER_GAINS = (1.067, 2.208e-7, 8.909e-5)
 """The adapted gains of eq (44), used as initial gains in the paper's Figs. 15-16."""
@@ -32,11 +34,6 @@ N_PARAMS = 9
 # State vector layout: gains, velocity filter [y_prev, v], saturation flag, last e_hat.
 S_PHI0, S_PHI1, S_PHI2, S_YPREV, S_VEL, S_SAT, S_EHAT = range(7)
 N_STATE = 7
-
-
-def paper_reference_model() -> StageParams:
-    """The reference model of eq (42): Xm'' + 12000 Xm' + 6e7 Xm = 15 r (damping 0.77)."""
-    return StageParams(a0=6e7, a1=12000.0, b0=15.0, b1=0.0)
 
 
 @dataclass(frozen=True)
@@ -170,8 +167,17 @@ def rmrac_step(p, s, r: float, xm: float, xm_dot: float, y: float, dt: float) ->
     return u
 
 
-class RMRAC:
-    """RMRA controller with its reference model, one sample at a time.
+@njit(cache=True, inline="always")
+def rmrac_report(p, s, saturated: bool, u_applied: float, dt: float) -> None:
+    """Remember the amplifier's saturation: adaptation freezes at the next sample."""
+    s[S_SAT] = 1.0 if saturated else 0.0
+
+
+class RMRAC(Controller):
+    """RMRA controller, one sample at a time (the interface of :class:`.base.Controller`).
+
+    The reference model (eq. 42) is a block of its own in the loop: pass its position and
+    velocity to :meth:`step`; :meth:`report` freezes adaptation while the amplifier saturates.
 
     Parameters
     ----------
@@ -183,21 +189,19 @@ class RMRAC:
     Examples
     --------
     >>> ctrl = RMRAC(RMRACParams(), sample_time=2e-5)
-    >>> u = ctrl.step(r=40.0, y=0.0)
+    >>> u = ctrl.step(r=40.0, x_m=0.0, x_m_dot=0.0, y=0.0)
     """
 
+    name = "rmrac"
+    _step_kernel = rmrac_step
+    _report_kernel = rmrac_report
+
     def __init__(self, params: RMRACParams | None = None, sample_time: float = 2e-5) -> None:
-        self.params = params or RMRACParams()
-        self.sample_time = check_positive("sample_time", sample_time)
-        self._p = self.params.as_array(self.sample_time)
-        self.Adm, self.Bdm = self.params.reference.discretize(self.sample_time)
-        self.state = self.params.initial_state()
-        self.reference_state = np.zeros(2)
+        super().__init__(params or RMRACParams(), sample_time)
 
     def reset(self, y0: float = 0.0) -> None:
-        """Gains to their initial values; plant and reference model at rest at ``y0`` (m)."""
+        """Gains to their initial values; velocity filter at rest at ``y0`` (m)."""
         self.state[:] = self.params.initial_state(check_finite("y0", y0))
-        self.reference_state[:] = (y0, 0.0)
 
     @property
     def gains(self) -> np.ndarray:
@@ -205,17 +209,6 @@ class RMRAC:
         return self.state[S_PHI0 : S_PHI2 + 1].copy()
 
     @property
-    def xm(self) -> float:
-        """Reference model position at the current sample, m."""
-        return float(self.reference_state[0])
-
-    def step(self, r: float, y: float, saturated: bool = False) -> float:
-        """Control voltage (V) for command ``r`` (V) and measurement ``y`` (m).
-
-        ``saturated`` tells whether the amplifier saturated at the previous sample.
-        """
-        self.state[S_SAT] = 1.0 if saturated else 0.0
-        xm, xm_dot = self.reference_state
-        u = rmrac_step(self._p, self.state, float(r), xm, xm_dot, float(y), self.sample_time)
-        second_order_step(self.Adm, self.Bdm, self.reference_state, float(r), 0.0)
-        return u
+    def e_hat(self) -> float:
+        """Filtered error e_hat = [0 1] P E of the last sample (P-weighted m)."""
+        return float(self.state[S_EHAT])

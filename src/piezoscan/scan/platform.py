@@ -27,12 +27,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .._jit import njit
+from ..hysteresis import actuator_drive
 from ..loop import (
     N_OUT,
     ChainArrays,
     LoopConfig,
     LoopResult,
-    actuator_drive,
     controller_chain_step,
     record_sample,
     result_from_output,

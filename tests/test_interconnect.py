@@ -1,0 +1,35 @@
+"""The python-control interconnect of the loop gives the signals of the compiled loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from piezoscan.interconnect import loop_interconnect, run_interconnect
+from piezoscan.loop import SIGNALS, LoopConfig, simulate
+from piezoscan.references import sine
+
+
+def _desired(n: int, config: LoopConfig) -> np.ndarray:
+    return sine(np.arange(n) * config.sample_time, 10.0, 1e-6, 21e-6)
+
+
+@pytest.mark.parametrize("controller", ["rmrac", "open"])
+def test_python_control_interconnect_gives_the_signals_of_simulate(controller):
+    config = LoopConfig(controller=controller)
+    x_d = _desired(150, config)  # past the ZVD's 40-sample delay, RMRAC adapting
+    got = run_interconnect(config, x_d)
+    res = simulate(config, x_d)
+    want = res.as_array()[:, 2:]
+    assert got.shape == want.shape
+    assert np.max(np.abs(res.x)) > 1e-7  # the stage has moved
+    # Linear blocks are python-control state-space systems: equal to rounding, each signal
+    # within 1e-12 of its own peak magnitude.
+    for j, name in enumerate(SIGNALS[2:]):
+        scale = max(np.max(np.abs(want[:, j])), 1e-300)
+        assert np.max(np.abs(got[:, j] - want[:, j])) <= 1e-12 * scale, name
+
+
+def test_interconnect_refuses_the_pid_naming_the_controller():
+    with pytest.raises(ValueError, match="controller must be 'rmrac' or 'open'"):
+        loop_interconnect(LoopConfig(controller="pid"))
