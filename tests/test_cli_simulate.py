@@ -15,7 +15,7 @@ import pytest
 
 from piezoscan import metrics
 from piezoscan.cli import main
-from piezoscan.config import example_path, example_text
+from piezoscan.io.scenario import example_path, example_text
 
 SCENARIO = """
 [run]

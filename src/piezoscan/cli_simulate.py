@@ -28,7 +28,7 @@ import numpy as np
 
 from . import __version__
 from .cli import UsageError
-from .config import OUTPUT_FORMATS, Scenario, config_as_dict, example_text, load_scenario
+from .io.scenario import OUTPUT_FORMATS, Scenario, config_as_dict, example_text, load_scenario
 from .loop import LoopResult
 from .metrics import mace, mrce, rms_error
 

@@ -144,10 +144,7 @@ class Experiment:
 
 
 def _triangle_sine(t: np.ndarray) -> np.ndarray:
-    half = 0.6
-    return np.where(
-        t < half, ref.triangle(t, 5.0, 0.0, 12.0 * UM), ref.sine(t - half, 5.0, 0.0, 12.0 * UM)
-    )
+    return ref.triangle_then_sine(t, 5.0, 0.0, 12.0 * UM, 0.6)
 
 
 SQUARE_HZ = 5.0

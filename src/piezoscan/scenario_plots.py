@@ -95,7 +95,7 @@ def error_figure(
     result : LoopResult
         The run.
     scored : ndarray of bool, optional
-        Which samples are scored (e.g. :meth:`piezoscan.config.Scenario.score_mask`); the
+        Which samples are scored (e.g. :meth:`piezoscan.io.scenario.Scenario.score_mask`); the
         others are greyed.
     title : str, optional
         Figure title.

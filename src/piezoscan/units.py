@@ -12,5 +12,6 @@ UM_PER_M = 1e6
 """Micrometres per metre (the PID's error scale of eq. 43)."""
 NM_PER_M = 1e9
 """Nanometres per metre."""
-LENGTH_UNITS = {"m": 1.0, "um": M_PER_UM, "nm": M_PER_NM}
-"""Metres per unit, for the length units files may declare."""
+PER_M = {"m": 1.0, "um": UM_PER_M, "nm": NM_PER_M}
+"""Length units files may declare, and how many of each make a metre (values in a unit are
+divided by this: exact for exact inputs)."""

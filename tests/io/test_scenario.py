@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 
 from piezoscan import references as ref
-from piezoscan.config import (
+from piezoscan.control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
+from piezoscan.hysteresis import BoucWenParams
+from piezoscan.io.scenario import (
     ScenarioError,
     example_path,
     example_text,
     load_scenario,
     loads_scenario,
 )
-from piezoscan.control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
-from piezoscan.hysteresis import BoucWenParams
 from piezoscan.loop import LoopConfig
 from piezoscan.stage import AmplifierParams, SensorParams, StageParams
 

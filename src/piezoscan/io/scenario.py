@@ -1,0 +1,420 @@
+"""Scenario files: read and check a TOML scenario into a :class:`~piezoscan.loop.LoopConfig`.
+
+A scenario names everything a run of one axis needs (rate, duration, seed, stage, actuator,
+observer mismatch, amplifier, sensor, shaper, controller and its gains, desired trajectory,
+scoring window and outputs). Users type displacements in micrometres (keys ending ``_um``),
+sensor noise in nanometres (``_nm``); everything is converted to SI (m, V, s) here, at the edge,
+and nothing past this module sees a micrometre.
+
+Every problem with the file is one :class:`ScenarioError` (a ``ValueError``) whose one-line
+message names the key by its dotted path (``sensor.noise_rms_nm``) and says what is allowed:
+an unknown key or section (with the closest known key suggested), a wrong type, a value out of
+range, a missing file, a TOML syntax error. Errors raised by the parameter dataclasses
+themselves are passed on prefixed with the section they came from.
+
+The commented example scenario that ships with the package (:func:`example_text`) documents
+every key; ``piezoscan simulate --example`` prints it.
+
+Examples
+--------
+>>> sc = loads_scenario('''
+... [run]
+... duration_s = 0.05
+... [reference]
+... kind = "sine"
+... frequency_hz = 20.0
+... low_um = 1.0
+... high_um = 11.0
+... ''')
+>>> sc.config.controller, sc.n_samples
+('rmrac', 2500)
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control.feedforward import FeedforwardParams
+from ..hysteresis import BoucWenParams
+from ..loop import LoopConfig, LoopResult, open_loop_gain, simulate
+from ..metrics import window as time_window
+from ..references import REFERENCE_KINDS, ReferenceSpec, square_edges, time_vector
+from ..stage import AmplifierParams, StageParams
+from .scenario_schema import (
+    _DURATION,
+    _INTEGRATION_KEYS,
+    OUTPUT_FORMATS,
+    SCHEMA,
+    ScenarioError,
+    _check_table,
+    _Context,
+    _InvalidValueError,
+)
+from .scenario_sections import (
+    _bouc_wen_kwargs,
+    _build,
+    _model,
+    _observer,
+    _pid,
+    _reference,
+    _rmrac,
+    _sensor,
+    _stage,
+)
+
+__all__ = [
+    "ScenarioError",
+    "Scenario",
+    "ReferenceSpec",
+    "OutputOptions",
+    "load_scenario",
+    "loads_scenario",
+    "parse_scenario",
+    "example_path",
+    "example_text",
+    "SCHEMA",
+    "REFERENCE_KINDS",
+    "OUTPUT_FORMATS",
+    "config_as_dict",
+]
+
+
+@dataclass(frozen=True)
+class OutputOptions:
+    """What the simulate command writes.
+
+    Parameters
+    ----------
+    dir : Path, optional
+        Output folder (resolved against the scenario file); ``None`` leaves it to the command.
+    format : {"csv", "npz", "both"}
+        Format of the signals.
+    plots : bool
+        Write the PNG figures.
+    """
+
+    dir: Path | None = None
+    format: str = "csv"
+    plots: bool = True
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A checked scenario: the loop configuration plus what to run it on and what to write.
+
+    Parameters
+    ----------
+    config : LoopConfig
+        The loop (SI).
+    reference : ReferenceSpec
+        The desired displacement.
+    duration_s : float
+        Length of the run, s.
+    window_s : tuple of float
+        Scoring window (start, stop), s; ``stop`` may be ``inf`` (to the end).
+    exclude_after_edges_s : float
+        Square references: time not scored after each edge, s (0: score everything).
+    output : OutputOptions
+        Output options.
+    source : str
+        Where the scenario came from (file path or ``"<string>"``).
+    data : dict
+        The scenario as read (the echo written beside the results).
+    model_metadata : dict, optional
+        Metadata of the ``[model]`` file, when one was used.
+    """
+
+    config: LoopConfig
+    reference: ReferenceSpec
+    duration_s: float
+    window_s: tuple[float, float] = (0.0, math.inf)
+    exclude_after_edges_s: float = 0.0
+    output: OutputOptions = field(default_factory=OutputOptions)
+    source: str = "<string>"
+    data: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    model_metadata: dict[str, Any] | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of control samples in the run."""
+        return int(round(self.duration_s * self.config.sample_rate_hz))
+
+    def time(self) -> np.ndarray:
+        """Sample times, s."""
+        return time_vector(self.duration_s, self.config.sample_rate_hz)
+
+    def desired(self) -> np.ndarray:
+        """Desired displacement at every sample, m."""
+        return self.reference.generate(self.time())
+
+    def score_mask(self, t: np.ndarray) -> np.ndarray:
+        """Samples of times ``t`` (s) that are scored: inside the window, outside edge gaps."""
+        t = np.asarray(t, dtype=float)
+        mask = time_window(t, *self.window_s)
+        if self.exclude_after_edges_s > 0.0 and t.shape[0]:
+            # On the sample grid: an edge at time te is sample round(te fs); the samples from
+            # there on for round(d fs) samples are skipped (times compared as floats would
+            # miss the edge sample when te is a hair above it).
+            fs = self.config.sample_rate_hz
+            k = np.rint(t * fs)
+            edges = np.rint(square_edges(t, self.reference.frequency_hz) * fs)
+            skip = max(1, int(round(self.exclude_after_edges_s * fs)))
+            for e in edges:
+                mask &= ~((k >= e) & (k < e + skip))
+        return mask
+
+    def run(self) -> LoopResult:
+        """Simulate the scenario; the same scenario (seed included) gives the same result."""
+        return simulate(self.config, self.desired())
+
+    def with_duration(self, duration_s: float) -> Scenario:
+        """A copy running for ``duration_s`` seconds (checked like ``run.duration_s``)."""
+        ctx = _Context(self.source, Path("."))
+        d = _check_duration(ctx, duration_s, self.config.sample_rate_hz)
+        _check_window(ctx, self.window_s, d)
+        new = replace(self, duration_s=d)
+        _check_scored(ctx, new)
+        return new
+
+
+def _check_duration(ctx: _Context, duration: object, fs: float) -> float:
+    key = "run.duration_s"
+    try:
+        d = _DURATION.check(duration)
+    except _InvalidValueError as exc:
+        raise ctx.bad_value(key, duration, _DURATION, str(exc)) from None
+    n = int(round(d * fs))
+    if n < 2:
+        raise ctx.error(
+            f"{key} = {d:g} gives {n} samples at {fs:g} Hz; allowed: a duration of at least "
+            f"{2.0 / fs:g} s (2 samples)",
+            key,
+        )
+    return d
+
+
+def _check_scored(ctx: _Context, scenario: Scenario) -> None:
+    if not scenario.score_mask(scenario.time()).any():
+        raise ctx.error(
+            f"metrics.exclude_after_edges_s = {scenario.exclude_after_edges_s:g} leaves no "
+            f"sample to score in run.duration_s = {scenario.duration_s:g}; allowed: less than "
+            "half the square period",
+            "metrics.exclude_after_edges_s",
+        )
+
+
+def _check_window(ctx: _Context, window: tuple[float, float], duration: float) -> None:
+    start, stop = window
+    if start >= duration:
+        raise ctx.error(
+            f"metrics.start_s = {start:g} is not inside the run; allowed: a time before "
+            f"run.duration_s = {duration:g}",
+            "metrics.start_s",
+        )
+    if stop <= start:
+        raise ctx.error(
+            f"metrics.stop_s = {stop:g} must be greater than metrics.start_s = {start:g}",
+            "metrics.stop_s",
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Building the configuration from the checked tables.
+
+
+
+def parse_scenario(
+    data: dict[str, Any], base_dir: str | Path = ".", source: str = "<string>"
+) -> Scenario:
+    """Check a parsed scenario (the dict ``tomllib`` returns) and build the :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : dict
+        The TOML document.
+    base_dir : path
+        Folder that relative paths in the scenario are resolved against.
+    source : str
+        Name used at the start of error messages.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the key and what is allowed.
+    """
+    ctx = _Context(source, Path(base_dir))
+    checked = _check_table(ctx, data, SCHEMA)
+    sec = {name: checked.get(name, {}) for name in SCHEMA}
+    run = sec["run"]
+    fs = run.get("sample_rate_hz", LoopConfig.sample_rate_hz)
+
+    metadata = None
+    if "file" in sec["model"]:
+        for name in ("stage", "actuator"):
+            extra = [k for k in sec[name]
+                     if not (name == "actuator" and k in _INTEGRATION_KEYS)]
+            if extra:
+                key = f"{name}.{extra[0]}"
+                raise ctx.error(
+                    f"{key} conflicts with model.file, which gives the stage and actuator; "
+                    "allowed beside it: actuator.substeps, actuator.max_substep_v",
+                    key,
+                )
+        actuator, stage, metadata = _model(ctx, checked)
+        integration = {k: v for k, v in sec["actuator"].items() if k in _INTEGRATION_KEYS}
+        if integration:
+            actuator = _build(ctx, "actuator", replace, actuator, **integration)
+    else:
+        stage = _stage(ctx, sec["stage"])
+        actuator = _build(ctx, "actuator", BoucWenParams, **_bouc_wen_kwargs(sec["actuator"]))
+
+    observer = _observer(ctx, sec["observer"], actuator)
+    amplifier = _build(ctx, "amplifier", AmplifierParams, **sec["amplifier"])
+    sensor = _sensor(ctx, sec["sensor"], run.get("seed", 0))
+
+    sh = sec["shaper"]
+    shaper_model = None
+    if "design_frequency_hz" in sh or "design_damping_ratio" in sh:
+        shaper_model = _build(
+            ctx, "shaper", StageParams.from_modal,
+            sh.get("design_frequency_hz", stage.natural_frequency_hz),
+            sh.get("design_damping_ratio", stage.zeta),
+            stage.dc_gain,
+        )
+
+    ctl = sec["controller"]
+    rmrac = _rmrac(ctx, ctl.get("rmrac", {}))
+    pid = _pid(ctx, ctl.get("pid", {}), amplifier)
+    gain = ctl.get("open", {}).get("gain", "auto")
+
+    config = _build(
+        ctx, "run", LoopConfig,
+        sample_rate_hz=fs,
+        stage=stage,
+        actuator=actuator,
+        observer=observer,
+        amplifier=amplifier,
+        sensor=sensor,
+        controller=ctl.get("type", "rmrac"),
+        rmrac=rmrac,
+        pid=pid,
+        shaper=sh.get("type", "zvd"),
+        shaper_model=shaper_model,
+        shaper_method=sh.get("method", "split"),
+        linearize=sec["observer"].get("linearize", True),
+    )
+    if gain == "auto":
+        gain = _build(ctx, "controller.open", open_loop_gain, config)
+    config = replace(config, feedforward=_build(ctx, "controller.open", FeedforwardParams, gain))
+    _build(ctx, "shaper", config.shaper_taps)
+
+    reference = _reference(ctx, sec["reference"])
+    if "duration_s" in run:
+        duration = _check_duration(ctx, run["duration_s"], fs)
+    elif reference.kind == "file":
+        duration = _check_duration(ctx, reference.file_duration(fs), fs)
+    else:
+        raise ctx.error(
+            "run.duration_s is missing; allowed: a number > 0 (seconds); it may be left out "
+            'only with reference.kind = "file"',
+            "run.duration_s",
+        )
+    m = sec["metrics"]
+    window = (m.get("start_s", 0.0), m.get("stop_s", math.inf))
+    _check_window(ctx, window, duration)
+    if "exclude_after_edges_s" in m and reference.kind != "square":
+        raise ctx.error(
+            f'metrics.exclude_after_edges_s is used with reference.kind = "square" only (this '
+            f'scenario has kind = "{reference.kind}")',
+            "metrics.exclude_after_edges_s",
+        )
+
+    out = sec["output"]
+    output = OutputOptions(
+        dir=ctx.path("output.dir", out["dir"], must_exist=False) if "dir" in out else None,
+        format=out.get("format", "csv"),
+        plots=out.get("plots", True),
+    )
+    scenario = Scenario(
+        config=config,
+        reference=reference,
+        duration_s=duration,
+        window_s=window,
+        exclude_after_edges_s=m.get("exclude_after_edges_s", 0.0),
+        output=output,
+        source=source,
+        data=data,
+        model_metadata=metadata,
+    )
+    _check_scored(ctx, scenario)
+    return scenario
+
+
+def loads_scenario(
+    text: str, base_dir: str | Path = ".", source: str = "<string>"
+) -> Scenario:
+    """Read a scenario from TOML text (see :func:`parse_scenario`)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: TOML syntax error: {exc}") from None
+    return parse_scenario(data, base_dir, source)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and check a scenario file; relative paths in it are relative to the file.
+
+    Parameters
+    ----------
+    path : path
+        The ``.toml`` scenario.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the key at fault and what is allowed (also for a missing file or a
+        TOML syntax error).
+    """
+    p = Path(path)
+    source = str(path)
+    if not p.exists():
+        raise ScenarioError(f"scenario file {source} not found")
+    if not p.is_file():
+        raise ScenarioError(f"scenario file {source} is not a file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{source}: cannot read the scenario: {exc}") from None
+    return loads_scenario(text, p.resolve().parent, source)
+
+
+def example_path() -> Path:
+    """Path of the commented example scenario shipped with the package."""
+    return Path(str(resources.files("piezoscan") / "scenarios" / "example.toml"))
+
+
+def example_text() -> str:
+    """Text of the commented example scenario (what ``piezoscan simulate --example`` prints)."""
+    return (resources.files("piezoscan") / "scenarios" / "example.toml").read_text(
+        encoding="utf-8"
+    )
+
+
+def config_as_dict(config: LoopConfig) -> dict[str, Any]:
+    """The configuration as plain data (SI), for the summary JSON."""
+    return dataclasses.asdict(config)

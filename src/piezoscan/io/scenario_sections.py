@@ -1,0 +1,252 @@
+"""Build the parameter sets of a scenario from its checked sections (SI from here on).
+
+Users type displacements in micrometres (keys ending ``_um``) and sensor noise in nanometres
+(``_nm``); each section is converted to SI here and built into the block's parameter
+dataclass, whose own checks are passed on prefixed with the section.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control.pid import PIDParams
+from ..control.rmrac import PAPER_GAINS, RMRACParams
+from ..hysteresis import BoucWenParams
+from ..references import ReferenceSpec
+from ..stage import AmplifierParams, SensorParams, StageParams
+from ..units import NM_PER_M, PER_M, UM_PER_M
+from .scenario_schema import _REFERENCE_USES, SCHEMA, STAGE_FORMS, _build, _Context
+
+
+def _stage(ctx: _Context, sec: dict[str, Any]) -> StageParams:
+    used = [f for f, keys in STAGE_FORMS.items() if any(k in sec for k in keys)]
+    if len(used) > 1:
+        first = {f: next(k for k in STAGE_FORMS[f] if k in sec) for f in used}
+        mixed = " and ".join(f"stage.{k} ({f} form)" for f, k in first.items())
+        raise ctx.error(
+            f"{mixed} mix two ways of giving the stage; allowed: one of "
+            + "; ".join(f"{f}: {', '.join(keys)}" for f, keys in STAGE_FORMS.items()),
+            "stage",
+        )
+    if not used or used[0] == "coefficients":
+        return _build(ctx, "stage", StageParams, **sec)
+    form = used[0]
+    missing = [k for k in STAGE_FORMS[form] if k not in sec]
+    if missing:
+        key = f"stage.{missing[0]}"
+        raise ctx.error(
+            f"{key} is missing; the {form} form needs all of {', '.join(STAGE_FORMS[form])}",
+            key,
+        )
+    if form == "modal":
+        return _build(
+            ctx, "stage", StageParams.from_modal,
+            sec["natural_frequency_hz"], sec["damping_ratio"], sec["dc_gain_um_per_v"] / UM_PER_M,
+        )
+    return _build(ctx, "stage", StageParams.from_physical, **sec)
+
+
+def _bouc_wen_kwargs(sec: dict[str, Any]) -> dict[str, Any]:
+    kw = {k: v for k, v in sec.items() if k != "x0_um"}
+    if "x0_um" in sec:
+        kw["x0"] = sec["x0_um"] / UM_PER_M
+    return kw
+
+
+def _observer(
+    ctx: _Context, sec: dict[str, Any], actuator: BoucWenParams
+) -> BoucWenParams | None:
+    values = sec.get("values", {})
+    mismatch = sec.get("mismatch", {})
+    both = [k for k in mismatch if k in values]
+    if both:
+        key = f"observer.mismatch.{both[0]}"
+        raise ctx.error(
+            f"{key} and observer.values.{both[0]} are both set; allowed: a factor or a value, "
+            "not both",
+            key,
+        )
+    if not values and not mismatch:
+        return None
+    obs = _build(ctx, "observer.values", replace, actuator, **_bouc_wen_kwargs(values))
+    if mismatch:
+        obs = _build(ctx, "observer.mismatch", obs.scaled, **mismatch)
+    return obs
+
+
+def _sensor(ctx: _Context, sec: dict[str, Any], seed: int) -> SensorParams:
+    kw: dict[str, Any] = {"seed": seed}
+    if "noise_rms_nm" in sec:
+        kw["noise_rms"] = sec["noise_rms_nm"] / NM_PER_M
+    for k in ("bandwidth_hz", "adc_bits", "delay_samples"):
+        if k in sec:
+            kw[k] = sec[k]
+    if "range_um" in sec:
+        kw["range_min"] = sec["range_um"][0] / UM_PER_M
+        kw["range_max"] = sec["range_um"][1] / UM_PER_M
+    return _build(ctx, "sensor", SensorParams, **kw)
+
+
+def _rmrac(ctx: _Context, sec: dict[str, Any]) -> RMRACParams:
+    kw = dict(sec)
+    gains = kw.pop("initial_gains", None)
+    if gains == "paper":
+        kw["initial_gains"] = tuple(PAPER_GAINS)
+    elif gains == "zero":
+        kw["initial_gains"] = (0.0, 0.0, 0.0)
+    elif gains is not None:
+        kw["initial_gains"] = tuple(gains)
+    return _build(ctx, "controller.rmrac", RMRACParams, **kw)
+
+
+def _pid(ctx: _Context, sec: dict[str, Any], amplifier: AmplifierParams) -> PIDParams:
+    kw = {k: v for k, v in sec.items() if k not in ("limits", "tracking_time_s")}
+    kw["u_min"], kw["u_max"] = sec.get("limits", (amplifier.u_min, amplifier.u_max))
+    if "tracking_time_s" in sec:
+        kw["tracking_time"] = sec["tracking_time_s"]
+    return _build(ctx, "controller.pid", PIDParams, **kw)
+
+
+def _model(ctx: _Context, checked: dict[str, Any]) -> tuple[Any, Any, dict[str, Any]]:
+    key = "model.file"
+    path = ctx.path(key, checked["model"]["file"])
+    try:
+        module = importlib.import_module("piezoscan.identify.model_file")
+        load_model = module.load_model
+    except (ImportError, AttributeError):
+        raise ctx.error(
+            f"{key}: reading model files needs piezoscan.identify.model_file (load_model), "
+            "which this installation does not have; give [stage] and [actuator] instead",
+            key,
+        ) from None
+    try:
+        actuator, stage, metadata = load_model(path)
+    except (ValueError, OSError, KeyError, TypeError) as exc:
+        raise ctx.error(f"{key} = \"{checked['model']['file']}\": {exc}", key) from None
+    if not isinstance(actuator, BoucWenParams) or not isinstance(stage, StageParams):
+        raise ctx.error(f"{key}: load_model did not return (BoucWenParams, StageParams, ...)", key)
+    return actuator, stage, dict(metadata or {})
+
+
+def _reference(ctx: _Context, sec: dict[str, Any]) -> ReferenceSpec:
+    if "kind" not in sec:
+        raise ctx.error(
+            f"reference.kind is missing; allowed: {SCHEMA['reference']['kind'].allowed()}",
+            "reference.kind",
+        )
+    kind = sec["kind"]
+    required, optional = _REFERENCE_USES[kind]
+    for k in sec:
+        if k != "kind" and k not in required and k not in optional:
+            users = [kd for kd, (r, o) in _REFERENCE_USES.items() if k in r or k in o]
+            raise ctx.error(
+                f'reference.{k} is not used with kind = "{kind}"; it belongs to kind = '
+                + " or ".join(f'"{u}"' for u in users),
+                f"reference.{k}",
+            )
+    for k in required:
+        if k not in sec:
+            raise ctx.error(
+                f'reference.{k} is missing; kind = "{kind}" needs {", ".join(required)}',
+                f"reference.{k}",
+            )
+    if "low_um" in sec and sec["high_um"] <= sec["low_um"]:
+        raise ctx.error(
+            f"reference.high_um = {sec['high_um']:g} must be greater than reference.low_um = "
+            f"{sec['low_um']:g}",
+            "reference.high_um",
+        )
+    if kind == "multisine" and len(sec["frequencies_hz"]) != len(sec["amplitudes"]):
+        raise ctx.error(
+            f"reference.amplitudes has {len(sec['amplitudes'])} values but "
+            f"reference.frequencies_hz has {len(sec['frequencies_hz'])}; allowed: one amplitude "
+            "per frequency",
+            "reference.amplitudes",
+        )
+    if kind == "file":
+        path = ctx.path("reference.file", sec["file"])
+        times, values = _read_reference_file(ctx, path, sec["file"])
+        values = values / PER_M[sec.get("file_unit", "um")]
+        return ReferenceSpec(kind=kind, file=path, file_times=times, file_values=values)
+    return ReferenceSpec(
+        kind=kind,
+        frequency_hz=sec.get("frequency_hz"),
+        low=sec["low_um"] / UM_PER_M,
+        high=sec["high_um"] / UM_PER_M,
+        frequencies_hz=tuple(sec.get("frequencies_hz", ())),
+        amplitudes=tuple(sec.get("amplitudes", ())),
+        switch_s=sec.get("switch_s"),
+    )
+
+
+def _read_reference_file(
+    ctx: _Context, path: Path, given: str
+) -> tuple[np.ndarray | None, np.ndarray]:
+    """(times or None, values) of a reference file; values still in the file's unit."""
+    key = "reference.file"
+    head = f'{key} = "{given}"'
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".npy":
+            arr = np.load(path, allow_pickle=False)
+        elif suffix in (".csv", ".txt"):
+            arr = _read_csv(path)
+        else:
+            raise ValueError(f"unknown file type {suffix!r}; allowed: .csv, .txt, .npy")
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise ctx.error(f"{head}: {exc}", key) from None
+    arr = np.asarray(arr)
+    if arr.dtype.kind not in "fiu":
+        raise ctx.error(f"{head}: the file does not hold numbers", key)
+    arr = arr.astype(float)
+    if arr.ndim == 2 and arr.shape[1] == 1:
+        arr = arr[:, 0]
+    if arr.ndim == 1:
+        times, values = None, arr
+    elif arr.ndim == 2 and arr.shape[1] == 2:
+        times, values = arr[:, 0], arr[:, 1]
+    else:
+        raise ctx.error(
+            f"{head}: found an array of shape {arr.shape}; allowed: one column (displacement, "
+            "one sample per control period) or two columns (time in s, displacement)",
+            key,
+        )
+    if values.shape[0] < 2:
+        raise ctx.error(f"{head}: holds {values.shape[0]} samples; allowed: at least 2", key)
+    if not (np.all(np.isfinite(values)) and (times is None or np.all(np.isfinite(times)))):
+        raise ctx.error(f"{head}: holds NaN or infinite values; allowed: finite numbers", key)
+    if times is not None and (times[0] < 0.0 or np.any(np.diff(times) <= 0.0)):
+        raise ctx.error(f"{head}: the time column must start at >= 0 s and increase", key)
+    return times, values
+
+
+def _read_csv(path: Path) -> np.ndarray:
+    """Numeric rows of a CSV file; one header line and ``#`` comment lines are skipped."""
+    rows: list[list[float]] = []
+    header_seen = False
+    with path.open(newline="") as fh:
+        for i, row in enumerate(csv.reader(fh)):
+            cells = [c.strip() for c in row]
+            if not any(cells) or cells[0].startswith("#"):
+                continue
+            try:
+                rows.append([float(c) for c in cells])
+            except ValueError:
+                if rows or header_seen:
+                    raise ValueError(
+                        f"line {i + 1} is not numbers: {','.join(cells)}"
+                    ) from None
+                header_seen = True
+    if not rows:
+        raise ValueError("no numeric rows")
+    if len({len(r) for r in rows}) != 1:
+        raise ValueError("rows have different numbers of columns")
+    return np.array(rows)
+
+
