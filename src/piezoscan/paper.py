@@ -26,8 +26,7 @@ from .control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
 from .hysteresis import BoucWenParams, actuator_displacement
 from .loop import LoopConfig, LoopResult, simulate
 from .stage import AmplifierParams, SensorParams, StageParams
-
-UM = 1e-6
+from .units import M_PER_UM
 
 TABLE1_PAPER = {
     "triangle_sine": {"rmrac": (0.062, 0.517), "pid": (0.21, 1.75), "x_fs_um": 12.0,
@@ -114,7 +113,7 @@ class PaperSetup:
             "sample_rate_hz": self.sample_rate_hz,
             "sensor_noise_nm_rms": s.noise_rms * 1e9,
             "sensor_adc_bits": s.adc_bits,
-            "sensor_range_um": [s.range_min / UM, s.range_max / UM],
+            "sensor_range_um": [s.range_min / M_PER_UM, s.range_max / M_PER_UM],
             "sensor_lsb_nm": s.lsb * 1e9,
             "dac_bits": self.amplifier.dac_bits,
             "amplifier_limits_v": [self.amplifier.u_min, self.amplifier.u_max],
@@ -144,7 +143,7 @@ class Experiment:
 
 
 def _triangle_sine(t: np.ndarray) -> np.ndarray:
-    return ref.triangle_then_sine(t, 5.0, 0.0, 12.0 * UM, 0.6)
+    return ref.triangle_then_sine(t, 5.0, 0.0, 12.0 * M_PER_UM, 0.6)
 
 
 SQUARE_HZ = 5.0
@@ -152,11 +151,11 @@ SQUARE_HZ = 5.0
 
 
 def _square(t: np.ndarray) -> np.ndarray:
-    return ref.square(t, SQUARE_HZ, 0.0, 12.5 * UM)
+    return ref.square(t, SQUARE_HZ, 0.0, 12.5 * M_PER_UM)
 
 
 def _nonperiodic(t: np.ndarray) -> np.ndarray:
-    return ref.multisine(t, (1.3, 2.9, 4.7), (1.0, 0.6, 0.4), 0.0, 22.0 * UM)
+    return ref.multisine(t, (1.3, 2.9, 4.7), (1.0, 0.6, 0.4), 0.0, 22.0 * M_PER_UM)
 
 
 SQUARE_EXCLUDE_PERIODS = 2.0
@@ -176,17 +175,17 @@ def _square_window(t: np.ndarray, setup: PaperSetup, exclude: float | None = Non
 
 EXPERIMENTS = {
     "triangle_sine": Experiment(
-        "triangle_sine", "Triangle then sine (Fig. 14)", 1.2, _triangle_sine, 12.0 * UM,
+        "triangle_sine", "Triangle then sine (Fig. 14)", 1.2, _triangle_sine, 12.0 * M_PER_UM,
         (0.0, 0.0, 0.0), lambda t, s: metrics.window(t, 0.4),
         "t >= 0.4 s (after the adaptive process; RMRAC starts from zero gains)",
     ),
     "square": Experiment(
-        "square", "Square (Fig. 15)", 0.6, _square, 12.5 * UM, PAPER_GAINS, _square_window,
+        "square", "Square (Fig. 15)", 0.6, _square, 12.5 * M_PER_UM, PAPER_GAINS, _square_window,
         f"all t except {SQUARE_EXCLUDE_PERIODS:g} damped periods after each edge "
         "(the shaper delay and settling)",
     ),
     "nonperiodic": Experiment(
-        "nonperiodic", "Non-periodic (Fig. 16)", 1.2, _nonperiodic, 22.0 * UM, PAPER_GAINS,
+        "nonperiodic", "Non-periodic (Fig. 16)", 1.2, _nonperiodic, 22.0 * M_PER_UM, PAPER_GAINS,
         lambda t, s: metrics.window(t, 0.0), "whole run",
     ),
 }
@@ -209,12 +208,12 @@ def score(result: LoopResult, mask: np.ndarray, x_fs: float, on: str = "measured
     true = metrics.mace(result.x, result.x_m, mask)
     primary = measured if on == "measured" else true
     return {
-        "mace_um": primary / UM,
+        "mace_um": primary / M_PER_UM,
         "mrce_pct": metrics.mrce(primary, x_fs),
-        "mace_measured_um": measured / UM,
-        "mace_true_um": true / UM,
-        "rms_true_um": metrics.rms_error(result.x, result.x_m, mask) / UM,
-        "x_fs_um": x_fs / UM,
+        "mace_measured_um": measured / M_PER_UM,
+        "mace_true_um": true / M_PER_UM,
+        "rms_true_um": metrics.rms_error(result.x, result.x_m, mask) / M_PER_UM,
+        "x_fs_um": x_fs / M_PER_UM,
     }
 
 
@@ -294,8 +293,8 @@ def run_open_loop(setup: PaperSetup | None = None) -> OpenLoopResult:
     td = (setup.shaper_model or setup.stage).damped_period
     win = (td, td + 0.02)
     vib = {
-        "unshaped_um": metrics.residual_vibration_amplitude(tq, unshaped.x, *win) / UM,
-        "shaped_um": metrics.residual_vibration_amplitude(tq, shaped.x, *win) / UM,
+        "unshaped_um": metrics.residual_vibration_amplitude(tq, unshaped.x, *win) / M_PER_UM,
+        "shaped_um": metrics.residual_vibration_amplitude(tq, shaped.x, *win) / M_PER_UM,
     }
     return OpenLoopResult(raw, lin, x_raw, x_lin, unshaped, shaped, last, widths, platform, vib,
                           win)
@@ -388,7 +387,7 @@ def square_window_sensitivity(res: ExperimentResult, setup: PaperSetup) -> dict:
     for key, run in res.runs.items():
         y = run.y if setup.score_on == "measured" else run.x
         out[f"{key}_mace_um"] = [
-            metrics.mace(y, run.x_m, _square_window(t, setup, d)) / UM for d in excl
+            metrics.mace(y, run.x_m, _square_window(t, setup, d)) / M_PER_UM for d in excl
         ]
     return out
 

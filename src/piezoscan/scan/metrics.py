@@ -11,10 +11,8 @@ import math
 
 import numpy as np
 
+from ..units import M_PER_NM, M_PER_UM
 from .scanner import ScanResult
-
-NM = 1e-9
-UM = 1e-6
 
 
 def _filled(img: np.ndarray, like: np.ndarray | None = None) -> np.ndarray:
@@ -241,8 +239,8 @@ def trace_retrace_mismatch(result: ScanResult) -> dict[str, float]:
     s_mean = float(np.nanmean(s)) if np.any(np.isfinite(s)) else math.nan
     return {
         "shift_px": s_mean,
-        "shift_nm": s_mean * px / NM,
-        "rms_difference_nm": rms_height_error(rt, tr) / NM,
+        "shift_nm": s_mean * px / M_PER_NM,
+        "rms_difference_nm": rms_height_error(rt, tr) / M_PER_NM,
     }
 
 
@@ -271,13 +269,13 @@ def distortion(result: ScanResult, direction: str = "trace") -> dict[str, float]
     return {
         "line_shift_mean_px": mean_s,
         "line_shift_max_px": max_s,
-        "line_shift_mean_nm": mean_s * px / NM,
-        "line_shift_max_nm": max_s * px / NM,
+        "line_shift_mean_nm": mean_s * px / M_PER_NM,
+        "line_shift_max_nm": max_s * px / M_PER_NM,
         "image_shift_x_px": dx,
         "image_shift_y_px": dy,
-        "rms_height_error_nm": rms_height_error(img, ideal) / NM,
-        "position_error_rms_nm": rms / NM,
-        "position_error_max_nm": float(np.nanmax(result.error_max[direction])) / NM,
+        "rms_height_error_nm": rms_height_error(img, ideal) / M_PER_NM,
+        "position_error_rms_nm": rms / M_PER_NM,
+        "position_error_max_nm": float(np.nanmax(result.error_max[direction])) / M_PER_NM,
     }
 
 
@@ -295,16 +293,16 @@ def summary(result: ScanResult, pitch_um: float | None = None) -> dict:
         "lines": sc.lines,
         "pixels": result.pixels,
         "rate_lines_per_s": sc.rate_lines_per_s,
-        "fast_speed_um_per_s": sc.fast_speed / UM,
-        "center_um": [c / UM for c in result.center],
-        "pixel_size_nm": [px / NM, py / NM],
+        "fast_speed_um_per_s": sc.fast_speed / M_PER_UM,
+        "center_um": [c / M_PER_UM for c in result.center],
+        "pixel_size_nm": [px / M_PER_NM, py / M_PER_NM],
         "pixel_delay_ms": [d * 1e3 for d in result.pixel_delay],
         "coupling": list(result.platform.coupling),
         "stage_time_s": result.n_samples / result.platform.sample_rate_hz,
-        "position_error_max_nm": {"x": result.error_max_xy[0] / NM,
-                                  "y": result.error_max_xy[1] / NM},
-        "position_error_rms_nm": {"x": result.error_rms_xy[0] / NM,
-                                  "y": result.error_rms_xy[1] / NM},
+        "position_error_max_nm": {"x": result.error_max_xy[0] / M_PER_NM,
+                                  "y": result.error_max_xy[1] / M_PER_NM},
+        "position_error_rms_nm": {"x": result.error_rms_xy[0] / M_PER_NM,
+                                  "y": result.error_rms_xy[1] / M_PER_NM},
         "saturated_samples": {"x": result.saturated_samples[0],
                               "y": result.saturated_samples[1]},
         "images": {},
@@ -314,7 +312,7 @@ def summary(result: ScanResult, pitch_um: float | None = None) -> dict:
         if pitch_um is not None:
             for name, axis, size in (("x", 1, px), ("y", 0, py)):
                 try:
-                    p = grating_pitch(result.images[d], size, axis=axis) / UM
+                    p = grating_pitch(result.images[d], size, axis=axis) / M_PER_UM
                 except ValueError:
                     p = math.nan
                 entry[f"pitch_{name}_um"] = p

@@ -35,13 +35,12 @@ import numpy as np
 
 from ..control import PAPER_GAINS, FeedforwardParams
 from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
+from ..units import M_PER_UM
 from ..validation import check_choice, check_int_range, check_range, check_sample_count
 from .imaging import HeightMap, ImageAccumulator, grating
 from .platform import TwoAxisConfig, TwoAxisRunner, default_y_axis
 from .trajectories import ScanParams
 
-NM = 1e-9
-UM = 1e-6
 CONTROLLERS = ("rmrac", "pid", "open")
 
 
@@ -143,10 +142,12 @@ def check_scan_voltage(
         lo, hi = float(v.min()) - margin, float(v.max()) + margin
         amp = cfg.amplifier
         if lo < amp.u_min or hi > amp.u_max:
+            um_per_v = cfg.stage.dc_gain / M_PER_UM
             raise ValueError(
                 f"the scan needs {lo:.1f} to {hi:.1f} V on {name} (position "
-                f"{v.min() * cfg.stage.dc_gain / UM:.2f}-{v.max() * cfg.stage.dc_gain / UM:.2f} "
-                f"um at {cfg.stage.dc_gain / UM:.4f} um/V, hysteresis margin {margin:.1f} V) but "
+                f"{v.min() * cfg.stage.dc_gain / M_PER_UM:.2f}-"
+                f"{v.max() * cfg.stage.dc_gain / M_PER_UM:.2f} "
+                f"um at {um_per_v:.4f} um/V, hysteresis margin {margin:.1f} V) but "
                 f"the amplifier gives {amp.u_min:g} to {amp.u_max:g} V: reduce size_um or move "
                 "center_um"
             )

@@ -35,11 +35,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..units import M_PER_UM
 from ..validation import check_choice, check_finite, check_int_range, check_positive, check_range
 
 PATTERNS = ("raster", "serpentine", "lissajous")
 SLOW_MODES = ("stepped", "ramped")
-UM = 1e-6
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ class ScanParams:
     @property
     def size(self) -> float:
         """Side of the image, m."""
-        return self.size_um * UM
+        return self.size_um * M_PER_UM
 
     @property
     def line_pitch(self) -> float:
@@ -167,7 +167,7 @@ class ScanParams:
         """Scan centre in m: ``center_um`` or ``default`` (m) when it is None."""
         if self.center_um is None:
             return float(default[0]), float(default[1])
-        return self.center_um[0] * UM, self.center_um[1] * UM
+        return self.center_um[0] * M_PER_UM, self.center_um[1] * M_PER_UM
 
     # ------------------------------------------------------------------------ trajectories
     def _fast(self, phase: np.ndarray) -> np.ndarray:
