@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from numba import njit
 
+from ._jit import njit
 from .filters import lowpass_alpha
 from .validation import check_finite, check_int_range, check_ordered, check_positive, check_range
 
@@ -202,6 +202,11 @@ class StageAxis:
     def x(self) -> float:
         """Current position, m."""
         return float(self.state[0])
+
+    @property
+    def x_dot(self) -> float:
+        """Current velocity, m/s."""
+        return float(self.state[1])
 
     def step(self, v: float, f: float = 0.0) -> float:
         """Hold input ``v`` (V) and disturbance ``f`` for one sample; return the position (m)."""

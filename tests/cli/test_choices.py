@@ -3,16 +3,17 @@ module is too heavy to import for ``--help``)."""
 
 from __future__ import annotations
 
-from piezoscan import config, hysteresis
+from piezoscan import hysteresis
 from piezoscan.cli import choices, scan
 from piezoscan.control.registry import CONTROLLER_NAMES
 from piezoscan.identify import excitation, excitation_kinds
+from piezoscan.io import scenario
 from piezoscan.scan import scanner
 
 
 def test_delta_forms_and_output_formats_equal_the_library_lists():
     assert choices.DELTA_FORMS == hysteresis.DELTA_FORMS
-    assert choices.OUTPUT_FORMATS == config.OUTPUT_FORMATS
+    assert choices.OUTPUT_FORMATS == scenario.OUTPUT_FORMATS
 
 
 def test_excitation_kinds_are_the_generators_kinds():

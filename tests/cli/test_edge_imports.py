@@ -26,7 +26,7 @@ print(json.dumps(sorted(sys.modules)), file=sys.stderr)
 HEAVY = ("matplotlib", "scipy.signal", "numba", "piezoscan.loop", "piezoscan.hysteresis",
          "piezoscan.stage", "piezoscan.shaping", "piezoscan.control.rmrac",
          "piezoscan.control.pid", "piezoscan.control.dispatch", "piezoscan.scan.platform",
-         "piezoscan.scan.imaging", "piezoscan.scan.scanner", "piezoscan.config",
+         "piezoscan.scan.imaging", "piezoscan.scan.scanner", "piezoscan.io.scenario",
          "piezoscan.identify.excitation")
 
 

@@ -28,7 +28,7 @@ from . import UsageError
 from .choices import OUTPUT_FORMATS
 
 if TYPE_CHECKING:
-    from ..config import Scenario
+    from ..io.scenario import Scenario
     from ..loop import LoopResult
 
 
@@ -168,8 +168,8 @@ def run(args: argparse.Namespace) -> int:
     ``args`` are the parsed options; returns the exit status.
     """
     from .. import __version__
-    from ..config import config_as_dict, example_text, load_scenario
     from ..io.json_out import json_safe
+    from ..io.scenario import config_as_dict, example_text, load_scenario
 
     if args.example:
         sys.stdout.write(example_text())

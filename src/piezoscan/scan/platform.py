@@ -25,14 +25,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
+from ..hysteresis import actuator_drive
 from ..loop import (
     N_OUT,
     ChainArrays,
     LoopConfig,
     LoopResult,
-    actuator_drive,
     controller_chain_step,
     record_sample,
     result_from_output,
