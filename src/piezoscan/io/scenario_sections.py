@@ -8,6 +8,7 @@ dataclass, whose own checks are passed on prefixed with the section.
 from __future__ import annotations
 
 import csv
+import importlib
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,6 @@ import numpy as np
 from ..control.pid import PIDParams
 from ..control.rmrac import PAPER_GAINS, RMRACParams
 from ..hysteresis import BoucWenParams
-from ..identify.model_file import load_model
 from ..references import ReferenceSpec
 from ..stage import AmplifierParams, SensorParams, StageParams
 from ..units import NM_PER_M, PER_M, UM_PER_M
@@ -117,9 +117,20 @@ def _model(ctx: _Context, checked: dict[str, Any]) -> tuple[Any, Any, dict[str, 
     key = "model.file"
     path = ctx.path(key, checked["model"]["file"])
     try:
+        module = importlib.import_module("piezoscan.identify.model_file")
+        load_model = module.load_model
+    except (ImportError, AttributeError):
+        raise ctx.error(
+            f"{key}: reading model files needs piezoscan.identify.model_file (load_model), "
+            "which this installation does not have; give [stage] and [actuator] instead",
+            key,
+        ) from None
+    try:
         actuator, stage, metadata = load_model(path)
     except (ValueError, OSError, KeyError, TypeError) as exc:
         raise ctx.error(f"{key} = \"{checked['model']['file']}\": {exc}", key) from None
+    if not isinstance(actuator, BoucWenParams) or not isinstance(stage, StageParams):
+        raise ctx.error(f"{key}: load_model did not return (BoucWenParams, StageParams, ...)", key)
     return actuator, stage, dict(metadata or {})
 
 

@@ -34,13 +34,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..control import PAPER_GAINS, FeedforwardParams
-from ..control.registry import CONTROLLER_NAMES
 from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
 from ..units import M_PER_UM
 from ..validation import check_choice, check_int_range, check_range, check_sample_count
 from .imaging import HeightMap, ImageAccumulator, grating
 from .platform import TwoAxisConfig, TwoAxisRunner, default_y_axis
 from .trajectories import ScanParams
+
+CONTROLLERS = ("rmrac", "pid", "open")
 
 
 def scan_loop_config(
@@ -63,7 +64,7 @@ def scan_loop_config(
     initial_gains : tuple of float or None
         RMRAC gains at the start (default eq. 44); ``None`` keeps those of ``base``.
     """
-    check_choice("controller", controller, CONTROLLER_NAMES)
+    check_choice("controller", controller, CONTROLLERS)
     err = check_range("observer_error", observer_error, 0.0, 0.5, high_open=True)
     base = base or LoopConfig()
     rmrac = base.rmrac if initial_gains is None else replace(
@@ -368,6 +369,7 @@ def simulate_scan(
 
 
 __all__ = [
+    "CONTROLLERS",
     "ScanResult",
     "check_scan_voltage",
     "reference_delay",
