@@ -75,7 +75,5 @@ def _register_locators() -> None:
 
 _register_locators()
 
-
-def njit(*args, **kwargs):
-    """:func:`numba.njit`, after the package's cache locators are registered."""
-    return numba.njit(*args, **kwargs)
+njit = numba.njit
+"""numba's ``njit``; importing it from here guarantees the locators above are registered."""

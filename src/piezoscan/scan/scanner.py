@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..control import PAPER_GAINS, FeedforwardParams
+from ..control.registry import CONTROLLER_NAMES
 from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
 from ..units import M_PER_UM
 from ..validation import check_choice, check_int_range, check_range, check_sample_count
@@ -41,7 +42,8 @@ from .imaging import HeightMap, ImageAccumulator, grating
 from .platform import TwoAxisConfig, TwoAxisRunner, default_y_axis
 from .trajectories import ScanParams
 
-CONTROLLERS = ("rmrac", "pid", "open")
+CONTROLLERS = CONTROLLER_NAMES
+"""Controllers the scan rig runs: every name of :data:`piezoscan.control.registry.MODES`."""
 
 
 def scan_loop_config(
