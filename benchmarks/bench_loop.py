@@ -55,7 +55,14 @@ import loop_c  # noqa: E402
 from piezoscan import references  # noqa: E402
 from piezoscan.hysteresis import BoucWenParams  # noqa: E402
 from piezoscan.interconnect import loop_interconnect, run_interconnect  # noqa: E402
-from piezoscan.loop import SIGNALS, ControllerChain, LoopConfig, run_kernel, simulate  # noqa: E402
+from piezoscan.loop import (  # noqa: E402
+    SIGNALS,
+    ControllerChain,
+    LoopConfig,
+    plant_arrays,
+    run_kernel,
+    simulate,
+)
 from piezoscan.object_loop import ObjectLoop  # noqa: E402
 
 COLUMNS = SIGNALS[2:]
@@ -89,19 +96,15 @@ def kernel_args(
 ) -> tuple:
     """Fresh arguments of :func:`piezoscan.loop.run_kernel` for one run, as in ``simulate``.
 
-    Returns the tuple ``(x_d, f, noise, dt, taps, ..., out)``; the C loop takes the same tuple.
+    Returns the tuple ``(x_d, f, noise, dt, chain, plant, out)`` (``chain`` and ``plant`` the
+    named records of arrays); the C loop takes the same tuple.
     """
     x_d = np.ascontiguousarray(x_d, dtype=float)
     n = x_d.shape[0]
     f = np.zeros(n) if f is None else np.ascontiguousarray(f, dtype=float)
-    dt = config.sample_time
-    ch = ControllerChain(config)
-    Ad, Bd = config.stage.discretize(dt)
     return (
-        x_d, f, config.sensor.noise(n), dt, ch.taps, ch.shaper_buf, ch.r_scale, ch.Adm, ch.Bdm,
-        ch.s_ref, ch.mode, ch.cp, ch.cs, ch.lin_on, ch.p_obs, ch.s_obs, ch.amp_p,
-        config.actuator.as_array(), np.zeros(2), Ad, Bd, np.zeros(2),
-        config.sensor.as_array(dt), np.zeros(2), np.zeros((n, N_OUT)),
+        x_d, f, config.sensor.noise(n), config.sample_time, ControllerChain(config).arrays,
+        plant_arrays(config), np.zeros((n, N_OUT)),
     )
 
 

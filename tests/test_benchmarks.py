@@ -73,8 +73,11 @@ def test_c_loop_leaves_the_states_where_the_compiled_kernel_leaves_them(bench):
     bench.run_kernel(*a)
     bench.loop_c.run_loop(*b)
     for i, (sa, sb) in enumerate(zip(a, b, strict=True)):
-        if isinstance(sa, np.ndarray):
-            assert np.array_equal(sa, sb), f"argument {i}"
+        fields = sa._fields if hasattr(sa, "_fields") else (None,)
+        for name in fields:
+            xa, xb = (sa, sb) if name is None else (getattr(sa, name), getattr(sb, name))
+            if isinstance(xa, np.ndarray):
+                assert np.array_equal(xa, xb), f"argument {i} {name or ''}"
 
 
 def test_benchmark_table_applies_the_issue_targets(bench):

@@ -69,24 +69,23 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(_D)
 
 
-def run_loop(
-    x_d, f, noise, dt, taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on,
-    p_obs, s_obs, amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
-) -> None:
+def run_loop(x_d, f, noise, dt, chain, plant, out) -> None:
     """Run the C loop; the arguments are those of :func:`piezoscan.loop.run_kernel`.
 
-    States and ``out`` are updated in place, as with the compiled Python kernel.
+    ``chain`` and ``plant`` are the axis's ``ControllerArrays`` and ``PlantArrays``. States and
+    ``out`` are updated in place, as with the compiled Python kernel.
     """
     lib = load()
     n = x_d.shape[0]
     if out.shape != (n, 13) or f.shape[0] != n or noise.shape[0] != n:
         raise ValueError("x_d, f, noise and out must have n rows (out n x 13)")
-    if shaper_buf.shape != taps.shape:
+    c, p = chain, plant
+    if c.shaper_buf.shape != c.taps.shape:
         raise ValueError("taps and shaper_buf must have the same length")
     lib.run_loop(
-        n, _ptr(x_d), _ptr(f), _ptr(noise), float(dt), _ptr(taps), taps.shape[0],
-        _ptr(shaper_buf), float(r_scale), _ptr(Adm), _ptr(Bdm), _ptr(s_ref), int(mode),
-        _ptr(cp), _ptr(cs), int(bool(lin_on)), _ptr(p_obs), _ptr(s_obs), _ptr(amp_p),
-        _ptr(p_act), _ptr(s_act), _ptr(Ad), _ptr(Bd), _ptr(s_stage), _ptr(sens_p),
-        _ptr(s_sens), _ptr(out),
+        n, _ptr(x_d), _ptr(f), _ptr(noise), float(dt), _ptr(c.taps), c.taps.shape[0],
+        _ptr(c.shaper_buf), float(c.r_scale), _ptr(c.Adm), _ptr(c.Bdm), _ptr(c.s_ref),
+        int(c.mode), _ptr(c.cp), _ptr(c.cs), int(bool(c.lin_on)), _ptr(c.p_obs), _ptr(c.s_obs),
+        _ptr(c.amp_p), _ptr(p.p_act), _ptr(p.s_act), _ptr(p.Ad), _ptr(p.Bd), _ptr(p.s_stage),
+        _ptr(p.sens_p), _ptr(p.s_sens), _ptr(out),
     )

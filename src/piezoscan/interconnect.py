@@ -17,8 +17,120 @@ from .control.dispatch import controller_step, report_saturation
 from .control.registry import RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2
 from .hysteresis import actuator_drive, bouc_wen_step, linearize
-from .loop import ControllerChain, LoopConfig
+from .loop import ControllerArrays, ControllerChain, LoopConfig, PlantArrays, plant_arrays
 from .stage import amplifier_step, sensor_step
+
+Block = tuple  # (control.NonlinearIOSystem, initial state)
+
+
+def _linear(name: str, A, B, C, D, inputs: list[str], outputs: list[str], dt: float) -> Block:
+    """A discrete state-space block wrapped as ``nlsys``, at rest."""
+    sys_ = ct.nlsys(ct.ss(A, B, C, D, dt), inputs=inputs, outputs=outputs, dt=dt, name=name)
+    return sys_, np.zeros(np.shape(A)[0])
+
+
+def _shaper_block(c: ControllerArrays, dt: float) -> Block:
+    """The FIR shaper and the command scale: x_d -> r (its state: the previous taps-1 inputs)."""
+    taps, r_scale = c.taps, c.r_scale
+    nt = taps.shape[0]
+    if nt == 1:
+        sys_ = ct.nlsys(None, lambda t, x, u, p: u * (taps[0] / r_scale), inputs=["x_d"],
+                        outputs=["r"], dt=dt, name="shaper")
+        return sys_, np.zeros(0)
+    A = np.eye(nt - 1, k=-1)
+    B = np.zeros((nt - 1, 1))
+    B[0, 0] = 1.0
+    return _linear("shaper", A, B, taps[None, 1:] / r_scale, [[taps[0] / r_scale]],
+                   ["x_d"], ["r"], dt)
+
+
+def _sensor_block(p: PlantArrays, dt: float) -> Block:
+    """The sensor kernel on a copy of its state: (x, noise) -> y."""
+
+    def upd(t, s, u, _):
+        s = s.copy()
+        sensor_step(p.sens_p, s, u[0], u[1])
+        return s
+
+    def out(t, s, u, _):
+        return np.array([sensor_step(p.sens_p, s.copy(), u[0], u[1])])
+
+    sys_ = ct.nlsys(upd, out, inputs=["x", "noise"], outputs=["y"], states=2, dt=dt,
+                    name="sensor")
+    return sys_, np.zeros(2)
+
+
+def _controller_block(c: ControllerArrays, dt: float) -> Block:
+    """The controller kernel (RMRAC or open loop): (r, xm, xm_dot, y, sat) -> u and gains."""
+
+    def evaluate(s, u):
+        s = s.copy()
+        v = controller_step(c.mode, c.cp, s, u[0], u[1], u[2], u[3], dt)
+        return s, v
+
+    def upd(t, s, u, _):
+        s, _v = evaluate(s, u)
+        # RMRAC or open loop (checked by the caller): the applied voltage is not needed.
+        report_saturation(c.mode, c.cp, s, u[4] > 0.5, 0.0, dt)
+        return s
+
+    def out(t, s, u, _):
+        s, v = evaluate(s, u)
+        if c.mode == RMRAC_MODE:
+            return np.array([v, s[S_PHI0], s[S_PHI1], s[S_PHI2], s[S_EHAT]])
+        return np.array([v, 0.0, 0.0, 0.0, 0.0])
+
+    cs0 = c.cs.copy()
+    sys_ = ct.nlsys(upd, out, inputs=["r", "xm", "xm_dot", "y", "sat"],
+                    outputs=["u", "phi0", "phi1", "phi2", "e_hat"], states=cs0.shape[0],
+                    dt=dt, name="controller")
+    return sys_, cs0
+
+
+def _linearizer_block(c: ControllerArrays, dt: float) -> Block:
+    """Linearizer (eq. 8) with its observer (eq. 7) driven by the applied voltage."""
+
+    def upd(t, s, u, _):
+        s = s.copy()
+        if c.lin_on:
+            bouc_wen_step(c.p_obs, s, u[1], dt)
+        return s
+
+    def out(t, s, u, _):
+        u_ff = linearize(c.p_obs, s, u[0]) if c.lin_on else u[0]
+        return np.array([u_ff, upd(t, s, u, _)[0]])
+
+    sys_ = ct.nlsys(upd, out, inputs=["u", "u_a"], outputs=["u_ff", "h_hat"], states=2,
+                    dt=dt, name="linearizer")
+    return sys_, np.zeros(2)
+
+
+def _amplifier_block(c: ControllerArrays, dt: float) -> Block:
+    """Amplifier limits and DAC: u_ff -> (u_a, sat)."""
+
+    def out(t, s, u, _):
+        u_a, sat = amplifier_step(c.amp_p, u[0])
+        return np.array([u_a, 1.0 if sat else 0.0])
+
+    sys_ = ct.nlsys(None, out, inputs=["u_ff"], outputs=["u_a", "sat"], dt=dt,
+                    name="amplifier")
+    return sys_, np.zeros(0)
+
+
+def _actuator_block(p: PlantArrays, dt: float) -> Block:
+    """The asymmetric Bouc-Wen actuator (eq. 9): u_a -> (h, v)."""
+
+    def upd(t, s, u, _):
+        s = s.copy()
+        bouc_wen_step(p.p_act, s, u[0], dt)
+        return s
+
+    def out(t, s, u, _):
+        return np.array(actuator_drive(p.p_act, s.copy(), u[0], dt))
+
+    sys_ = ct.nlsys(upd, out, inputs=["u_a"], outputs=["h", "v"], states=2, dt=dt,
+                    name="actuator")
+    return sys_, np.zeros(2)
 
 
 def loop_interconnect(config: LoopConfig):
@@ -40,110 +152,24 @@ def loop_interconnect(config: LoopConfig):
         raise ValueError("loop_interconnect does not model the PID's saturation tracking; "
                          "controller must be 'rmrac' or 'open'")
     dt = config.sample_time
-    ch = ControllerChain(config)
-    taps, r_scale = ch.taps, ch.r_scale
-    mode, cp = ch.mode, ch.cp
-    lin_on, p_obs, amp_p = ch.lin_on, ch.p_obs, ch.amp_p
-    p_act = config.actuator.as_array()
-    sens_p = config.sensor.as_array(dt)
-    Ad, Bd = config.stage.discretize(dt)
-    x0 = {}
-
-    def linear(name, A, B, C, D, inputs, outputs):
-        sys_ = ct.nlsys(ct.ss(A, B, C, D, dt), inputs=inputs, outputs=outputs, dt=dt,
-                        name=name)
-        x0[name] = np.zeros(np.shape(A)[0])
-        return sys_
-
-    nt = taps.shape[0]
-    if nt > 1:  # state: the previous nt-1 inputs
-        A = np.eye(nt - 1, k=-1)
-        B = np.zeros((nt - 1, 1))
-        B[0, 0] = 1.0
-        shaper = linear("shaper", A, B, taps[None, 1:] / r_scale, [[taps[0] / r_scale]],
-                        ["x_d"], ["r"])
-    else:
-        shaper = ct.nlsys(None, lambda t, x, u, p: u * (taps[0] / r_scale), inputs=["x_d"],
-                          outputs=["r"], dt=dt, name="shaper")
-    refmodel = linear("reference", ch.Adm, ch.Bdm[:, :1], np.eye(2), np.zeros((2, 1)),
-                      ["r"], ["xm", "xm_dot"])
-    stage = linear("stage", Ad, Bd, [[1.0, 0.0]], [[0.0, 0.0]], ["v", "f"], ["x"])
-
-    def sensor_upd(t, s, u, p):
-        s = s.copy()
-        sensor_step(sens_p, s, u[0], u[1])
-        return s
-
-    def sensor_out(t, s, u, p):
-        return np.array([sensor_step(sens_p, s.copy(), u[0], u[1])])
-
-    sensor = ct.nlsys(sensor_upd, sensor_out, inputs=["x", "noise"], outputs=["y"],
-                      states=2, dt=dt, name="sensor")
-    x0["sensor"] = np.zeros(2)
-
-    def ctrl_eval(s, u):
-        s = s.copy()
-        v = controller_step(mode, cp, s, u[0], u[1], u[2], u[3], dt)
-        return s, v
-
-    def ctrl_upd(t, s, u, p):
-        s, _ = ctrl_eval(s, u)
-        # RMRAC or open loop (checked above): the applied voltage is not needed.
-        report_saturation(mode, cp, s, u[4] > 0.5, 0.0, dt)
-        return s
-
-    def ctrl_out(t, s, u, p):
-        s, v = ctrl_eval(s, u)
-        if mode == RMRAC_MODE:
-            return np.array([v, s[S_PHI0], s[S_PHI1], s[S_PHI2], s[S_EHAT]])
-        return np.array([v, 0.0, 0.0, 0.0, 0.0])
-
-    cs0 = ch.cs.copy()
-    ctrl = ct.nlsys(ctrl_upd, ctrl_out, inputs=["r", "xm", "xm_dot", "y", "sat"],
-                    outputs=["u", "phi0", "phi1", "phi2", "e_hat"], states=cs0.shape[0],
-                    dt=dt, name="controller")
-    x0["controller"] = cs0
-
-    def lin_upd(t, s, u, p):
-        s = s.copy()
-        if lin_on:
-            bouc_wen_step(p_obs, s, u[1], dt)
-        return s
-
-    def lin_out(t, s, u, p):
-        u_ff = linearize(p_obs, s, u[0]) if lin_on else u[0]
-        return np.array([u_ff, lin_upd(t, s, u, p)[0]])
-
-    lin = ct.nlsys(lin_upd, lin_out, inputs=["u", "u_a"], outputs=["u_ff", "h_hat"],
-                   states=2, dt=dt, name="linearizer")
-    x0["linearizer"] = np.zeros(2)
-
-    def amp_out(t, s, u, p):
-        u_a, sat = amplifier_step(amp_p, u[0])
-        return np.array([u_a, 1.0 if sat else 0.0])
-
-    amp = ct.nlsys(None, amp_out, inputs=["u_ff"], outputs=["u_a", "sat"], dt=dt,
-                   name="amplifier")
-
-    def act_upd(t, s, u, p):
-        s = s.copy()
-        bouc_wen_step(p_act, s, u[0], dt)
-        return s
-
-    def act_out(t, s, u, p):
-        return np.array(actuator_drive(p_act, s.copy(), u[0], dt))
-
-    act = ct.nlsys(act_upd, act_out, inputs=["u_a"], outputs=["h", "v"], states=2, dt=dt,
-                   name="actuator")
-    x0["actuator"] = np.zeros(2)
-
-    blocks = [sensor, shaper, refmodel, ctrl, lin, amp, act, stage]
+    c = ControllerChain(config).arrays
+    p = plant_arrays(config)
+    blocks = [
+        _sensor_block(p, dt),
+        _shaper_block(c, dt),
+        _linear("reference", c.Adm, c.Bdm[:, :1], np.eye(2), np.zeros((2, 1)), ["r"],
+                ["xm", "xm_dot"], dt),
+        _controller_block(c, dt),
+        _linearizer_block(c, dt),
+        _amplifier_block(c, dt),
+        _actuator_block(p, dt),
+        _linear("stage", p.Ad, p.Bd, [[1.0, 0.0]], [[0.0, 0.0]], ["v", "f"], ["x"], dt),
+    ]
     outlist = ["r", "xm", "x", "y", "u", "u_a", "h", "h_hat", "phi0", "phi1", "phi2",
                "e_hat", "sat"]
-    loop = ct.interconnect(blocks, inplist=["x_d", "f", "noise"], outlist=outlist, dt=dt,
-                           name="piezoscan_loop")
-    X0 = np.concatenate([x0.get(b.name, np.zeros(0)) for b in blocks])
-    return loop, X0
+    loop = ct.interconnect([b for b, _ in blocks], inplist=["x_d", "f", "noise"],
+                           outlist=outlist, dt=dt, name="piezoscan_loop")
+    return loop, np.concatenate([x0 for _, x0 in blocks])
 
 
 def run_interconnect(config: LoopConfig, x_d: np.ndarray, system=None) -> np.ndarray:

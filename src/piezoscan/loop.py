@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -157,57 +158,121 @@ class LoopConfig:
         return FeedforwardParams(gain=open_loop_gain(self))
 
 
+class ControllerArrays(NamedTuple):
+    """Parameter and state arrays of the controller side: what :func:`controller_chain_step` reads.
+
+    One record per axis, its fields named per block (numba passes it as a typed named tuple;
+    the arrays are shared with the block objects, so states update in place).
+    """
+
+    taps: np.ndarray
+    """Shaper FIR taps at the control rate."""
+    shaper_buf: np.ndarray
+    """Shaper delay line (state, one slot per tap)."""
+    r_scale: float
+    """Command scale, m per V: r = shaper(x_d) / r_scale (eq. 42's input in volts)."""
+    Adm: np.ndarray
+    """Reference model eq. (42), ZOH state matrix (2 x 2)."""
+    Bdm: np.ndarray
+    """Reference model input matrix (2 x 2, columns r and a zero disturbance)."""
+    s_ref: np.ndarray
+    """Reference model state (x_m, x_m'), m and m/s."""
+    mode: int
+    """Controller code (:data:`piezoscan.control.registry.MODES`)."""
+    cp: np.ndarray
+    """Controller parameters (its ``param_array``)."""
+    cs: np.ndarray
+    """Controller state (its ``state``: gains, filters, integrators)."""
+    lin_on: bool
+    """Feedforward hysteresis linearisation on (eq. 8)."""
+    p_obs: np.ndarray
+    """Observer parameters (Bouc-Wen, eq. 9)."""
+    s_obs: np.ndarray
+    """Observer state (h_hat, z)."""
+    amp_p: np.ndarray
+    """Amplifier limits and DAC."""
+
+
+class PlantArrays(NamedTuple):
+    """Parameter and state arrays of the plant side of one axis (actuator, stage, sensor)."""
+
+    p_act: np.ndarray
+    """Actuator parameters (Bouc-Wen, eq. 9)."""
+    s_act: np.ndarray
+    """Actuator state (h, z)."""
+    Ad: np.ndarray
+    """Stage eq. (41), ZOH state matrix (2 x 2)."""
+    Bd: np.ndarray
+    """Stage input matrix (2 x 2, columns v and f)."""
+    s_stage: np.ndarray
+    """Stage state (x, x'), m and m/s."""
+    sens_p: np.ndarray
+    """Sensor parameters (bandwidth, ADC, delay)."""
+    s_sens: np.ndarray
+    """Sensor state (filter and delay)."""
+
+
+def plant_arrays(config: LoopConfig) -> PlantArrays:
+    """The plant's arrays of a configuration, at rest."""
+    dt = config.sample_time
+    Ad, Bd = config.stage.discretize(dt)
+    return PlantArrays(
+        p_act=config.actuator.as_array(), s_act=np.zeros(2), Ad=Ad, Bd=Bd,
+        s_stage=np.zeros(2), sens_p=config.sensor.as_array(dt), s_sens=np.zeros(2),
+    )
+
+
 @njit(cache=True, inline="always")
-def controller_chain_step(
-    taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
-    x_d, y, dt,
-):
+def controller_chain_step(c, x_d, y, dt):
     """Controller side of one sample: x_d, y -> (r, xm, u, u_a, saturated).
 
-    Shaper, reference model, controller, linearizer, amplifier, observer, in that order. All
-    states are updated in place.
+    ``c`` is the axis's :class:`ControllerArrays`. Shaper, reference model (eq. 42),
+    controller, linearizer (eq. 8), amplifier, observer (eq. 7), in that order. All states are
+    updated in place.
     """
-    r = fir_step(taps, shaper_buf, x_d) / r_scale
-    xm = s_ref[0]
-    u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt)
-    second_order_step(Adm, Bdm, s_ref, r, 0.0)
-    u_ff = linearize(p_obs, s_obs, u) if lin_on else u
-    u_a, saturated = amplifier_step(amp_p, u_ff)
-    if lin_on:
-        bouc_wen_step(p_obs, s_obs, u_a, dt)
+    r = fir_step(c.taps, c.shaper_buf, x_d) / c.r_scale
+    xm = c.s_ref[0]
+    u = controller_step(c.mode, c.cp, c.cs, r, xm, c.s_ref[1], y, dt)
+    second_order_step(c.Adm, c.Bdm, c.s_ref, r, 0.0)
+    u_ff = linearize(c.p_obs, c.s_obs, u) if c.lin_on else u
+    u_a, saturated = amplifier_step(c.amp_p, u_ff)
+    if c.lin_on:
+        bouc_wen_step(c.p_obs, c.s_obs, u_a, dt)
     # The applied voltage as a controller output: undo the linearizer's offset.
-    report_saturation(mode, cp, cs, saturated, u_a + (u - u_ff), dt)
+    report_saturation(c.mode, c.cp, c.cs, saturated, u_a + (u - u_ff), dt)
     return r, xm, u, u_a, saturated
 
 
 @njit(cache=True, inline="always")
-def plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f, dt):
-    """Plant side of one sample: actuator then stage; returns the hysteresis h (m)."""
-    h, v = actuator_drive(p_act, s_act, u_a, dt)
-    second_order_step(Ad, Bd, s_stage, v, f)
+def plant_step(p, u_a, f, dt):
+    """Plant side of one sample: actuator, then stage (``p``: :class:`PlantArrays`); h (m)."""
+    h, v = actuator_drive(p.p_act, p.s_act, u_a, dt)
+    second_order_step(p.Ad, p.Bd, p.s_stage, v, f)
     return h
 
 
 @njit(cache=True)
-def run_kernel(
-    x_d, f, noise, dt, taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on,
-    p_obs, s_obs, amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
-):
-    """Run the loop over a whole record; fills ``out`` (n x N_OUT). States end updated."""
+def run_kernel(x_d, f, noise, dt, c, p, out):
+    """Run the loop over a whole record; fills ``out`` (n x N_OUT). States end updated.
+
+    ``c`` and ``p`` are the axis's :class:`ControllerArrays` and :class:`PlantArrays`.
+    """
     for k in range(x_d.shape[0]):
-        x = s_stage[0]
-        y = sensor_step(sens_p, s_sens, x, noise[k])
-        r, xm, u, u_a, sat = controller_chain_step(
-            taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
-            amp_p, x_d[k], y, dt,
-        )
-        h = plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
-        record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat)
+        x = p.s_stage[0]
+        y = sensor_step(p.sens_p, p.s_sens, x, noise[k])
+        step = controller_chain_step(c, x_d[k], y, dt)
+        h = plant_step(p, step[3], f[k], dt)
+        record_sample(out, k, c, step, x, y, h)
 
 
 @njit(cache=True, inline="always")
-def record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
-    """Write sample ``k`` of a run into row ``k`` of ``out`` (columns of SIGNALS[2:])."""
+def record_sample(out, k, c, step, x, y, h):
+    """Write sample ``k`` into row ``k`` of ``out`` (columns of SIGNALS[2:]).
+
+    ``c`` is the axis's :class:`ControllerArrays`, ``step`` what :func:`controller_chain_step`
+    returned, ``x``, ``y`` and ``h`` the true and measured displacement and the hysteresis.
+    """
+    r, xm, u, u_a, sat = step
     out[k, 0] = r
     out[k, 1] = xm
     out[k, 2] = x
@@ -215,12 +280,12 @@ def record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
     out[k, 4] = u
     out[k, 5] = u_a
     out[k, 6] = h
-    out[k, 7] = s_obs[0]
-    if mode == RMRAC_MODE:
-        out[k, 8] = cs[S_PHI0]
-        out[k, 9] = cs[S_PHI1]
-        out[k, 10] = cs[S_PHI2]
-        out[k, 11] = cs[S_EHAT]
+    out[k, 7] = c.s_obs[0]
+    if c.mode == RMRAC_MODE:
+        out[k, 8] = c.cs[S_PHI0]
+        out[k, 9] = c.cs[S_PHI1]
+        out[k, 10] = c.cs[S_PHI2]
+        out[k, 11] = c.cs[S_EHAT]
     out[k, 12] = 1.0 if sat else 0.0
 
 
@@ -295,39 +360,7 @@ class LoopResult:
         return path
 
 
-class ChainArrays:
-    """Parameter and state arrays of the controller side, built from a configuration.
-
-    The arguments :func:`controller_chain_step` takes, as attributes; loops over several axes
-    keep one per axis.
-    """
-
-    def __init__(self, config: LoopConfig) -> None:
-        dt = config.sample_time
-        self.config = config
-        self.dt = dt
-        self.taps = config.shaper_taps()
-        self.shaper_buf = np.zeros(self.taps.shape[0])
-        self.r_scale = config.rmrac.r_scale
-        self.Adm, self.Bdm = config.rmrac.reference.discretize(dt)
-        self.s_ref = np.zeros(2)
-        self.mode = MODES[config.controller]
-        self.controller = config.make_controller()
-        self.cp, self.cs = self.controller.param_array, self.controller.state
-        self.lin_on = bool(config.linearize)
-        self.p_obs = config.observer_params.as_array()
-        self.s_obs = np.zeros(2)
-        self.amp_p = config.amplifier.as_array()
-
-    def reset(self) -> None:
-        """Every state back to rest (gains to their initial values)."""
-        self.shaper_buf[:] = 0.0
-        self.s_ref[:] = 0.0
-        self.controller.reset()
-        self.s_obs[:] = 0.0
-
-
-class ControllerChain(ChainArrays):
+class ControllerChain:
     """The controller side of the loop for a real-time loop: ``u_a = chain.step(x_d, y)``.
 
     Shaper, reference model, controller, linearizer and amplifier limits/DAC in one compiled
@@ -339,6 +372,15 @@ class ControllerChain(ChainArrays):
         Configuration (the plant fields are not used, except to design the shaper when
         ``shaper_model`` is None).
 
+    Attributes
+    ----------
+    controller : Controller
+        The feedback law's object (its arrays are ``arrays.cp`` and ``arrays.cs``).
+    arrays : ControllerArrays
+        Every parameter and state array of the chain, the kernel's argument.
+    last : tuple
+        (r, x_m, u, u_a, saturated) of the last sample.
+
     Examples
     --------
     >>> chain = ControllerChain(LoopConfig())
@@ -346,22 +388,32 @@ class ControllerChain(ChainArrays):
     """
 
     def __init__(self, config: LoopConfig | None = None) -> None:
-        super().__init__(config or LoopConfig())
+        config = config or LoopConfig()
+        self.config = config
+        self.dt = config.sample_time
+        self.controller = config.make_controller()
+        taps = config.shaper_taps()
+        Adm, Bdm = config.rmrac.reference.discretize(self.dt)
+        self.arrays = ControllerArrays(
+            taps=taps, shaper_buf=np.zeros(taps.shape[0]), r_scale=float(config.rmrac.r_scale),
+            Adm=Adm, Bdm=Bdm, s_ref=np.zeros(2), mode=int(MODES[config.controller]),
+            cp=self.controller.param_array, cs=self.controller.state,
+            lin_on=bool(config.linearize), p_obs=config.observer_params.as_array(),
+            s_obs=np.zeros(2), amp_p=config.amplifier.as_array(),
+        )
         self.last = (0.0, 0.0, 0.0, 0.0, False)
-        """(r, x_m, u, u_a, saturated) of the last sample."""
 
     def reset(self) -> None:
         """Every state back to rest (gains to their initial values)."""
-        super().reset()
+        self.arrays.shaper_buf[:] = 0.0
+        self.arrays.s_ref[:] = 0.0
+        self.controller.reset()
+        self.arrays.s_obs[:] = 0.0
         self.last = (0.0, 0.0, 0.0, 0.0, False)
 
     def step(self, x_d: float, y: float) -> float:
         """Applied voltage (V) for desired displacement ``x_d`` and measurement ``y`` (m)."""
-        self.last = controller_chain_step(
-            self.taps, self.shaper_buf, self.r_scale, self.Adm, self.Bdm, self.s_ref,
-            self.mode, self.cp, self.cs, self.lin_on, self.p_obs, self.s_obs, self.amp_p,
-            float(x_d), float(y), self.dt,
-        )
+        self.last = controller_chain_step(self.arrays, float(x_d), float(y), self.dt)
         return self.last[3]
 
 
@@ -389,21 +441,10 @@ def simulate(
     """
     x_d, f = check_record(x_d, disturbance)
     n = x_d.shape[0]
-    dt = config.sample_time
-    chain = ChainArrays(config)
-    p_act = config.actuator.as_array()
-    s_act = np.zeros(2)
-    Ad, Bd = config.stage.discretize(dt)
-    s_stage = np.zeros(2)
-    sens_p = config.sensor.as_array(dt)
-    s_sens = np.zeros(2)
+    chain = ControllerChain(config)
     noise = config.sensor.noise(n)
     out = np.zeros((n, N_OUT))
-    run_kernel(
-        x_d, f, noise, dt, chain.taps, chain.shaper_buf, chain.r_scale, chain.Adm, chain.Bdm,
-        chain.s_ref, chain.mode, chain.cp, chain.cs, chain.lin_on, chain.p_obs, chain.s_obs,
-        chain.amp_p, p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens, out,
-    )
+    run_kernel(x_d, f, noise, config.sample_time, chain.arrays, plant_arrays(config), out)
     return result_from_output(config, x_d, out)
 
 
@@ -449,7 +490,9 @@ __all__ = [
     "LoopConfig",
     "LoopResult",
     "ControllerChain",
-    "ChainArrays",
+    "ControllerArrays",
+    "PlantArrays",
+    "plant_arrays",
     "SIGNAL_COLUMNS",
     "record_sample",
     "SIGNALS",

@@ -23,6 +23,7 @@ where v = u_a + h / kv is each actuator's displacement in volts (MATH.md section
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,10 +31,13 @@ from .._jit import njit
 from ..hysteresis import actuator_drive
 from ..loop import (
     N_OUT,
-    ChainArrays,
+    ControllerArrays,
+    ControllerChain,
     LoopConfig,
     LoopResult,
+    PlantArrays,
     controller_chain_step,
+    plant_arrays,
     record_sample,
     result_from_output,
 )
@@ -130,14 +134,11 @@ class TwoAxisConfig:
                           outputs=["x", "y"], states=["x", "xdot", "y", "ydot"])
 
 
-@njit(cache=True)
-def _axis_controller(ax, xd, ymeas, dt):
-    (taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
-     _p_act, _s_act, _Ad, _Bd, _s_stage, _sens_p, _s_sens) = ax
-    return controller_chain_step(
-        taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
-        xd, ymeas, dt,
-    )
+class AxisArrays(NamedTuple):
+    """Every parameter and state array of one axis: its controller side and its plant."""
+
+    chain: ControllerArrays
+    plant: PlantArrays
 
 
 @njit(cache=True)
@@ -145,59 +146,43 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
                         out_x, out_y):
     """Run both axes over a record; fills ``out_x``, ``out_y`` (n x N_OUT). States end updated.
 
-    ``ax`` and ``ay`` are the per-axis tuples of :meth:`TwoAxisRunner.axis_tuple` (parameter and
-    state arrays, updated in place), ``cxy``, ``cyx`` the drive coupling coefficients. Per
-    sample: both sensors, both controller chains, both actuators, then the coupled stage.
+    ``ax`` and ``ay`` are the axes' :class:`AxisArrays` (updated in place), ``cxy``, ``cyx``
+    the drive coupling coefficients. Per sample: both sensors, both controller chains, both
+    actuators, then the coupled stage.
     """
-    p_act_x, s_act_x, Ad_x, Bd_x, s_stage_x, sens_px, s_sens_x = ax[13:20]
-    p_act_y, s_act_y, Ad_y, Bd_y, s_stage_y, sens_py, s_sens_y = ay[13:20]
-    mode_x, cs_x, s_obs_x = ax[6], ax[8], ax[11]
-    mode_y, cs_y, s_obs_y = ay[6], ay[8], ay[11]
+    px, py = ax.plant, ay.plant
     for k in range(xd_x.shape[0]):
-        x = s_stage_x[0]
-        y = s_stage_y[0]
-        ym_x = sensor_step(sens_px, s_sens_x, x, noise_x[k])
-        ym_y = sensor_step(sens_py, s_sens_y, y, noise_y[k])
-        r_x, xm_x, u_x, ua_x, sat_x = _axis_controller(ax, xd_x[k], ym_x, dt)
-        r_y, xm_y, u_y, ua_y, sat_y = _axis_controller(ay, xd_y[k], ym_y, dt)
-        h_x, v_x = actuator_drive(p_act_x, s_act_x, ua_x, dt)
-        h_y, v_y = actuator_drive(p_act_y, s_act_y, ua_y, dt)
+        x = px.s_stage[0]
+        y = py.s_stage[0]
+        ym_x = sensor_step(px.sens_p, px.s_sens, x, noise_x[k])
+        ym_y = sensor_step(py.sens_p, py.s_sens, y, noise_y[k])
+        step_x = controller_chain_step(ax.chain, xd_x[k], ym_x, dt)
+        step_y = controller_chain_step(ay.chain, xd_y[k], ym_y, dt)
+        h_x, v_x = actuator_drive(px.p_act, px.s_act, step_x[3], dt)
+        h_y, v_y = actuator_drive(py.p_act, py.s_act, step_y[3], dt)
         vin_x = v_x
         vin_y = v_y
         if cxy != 0.0:
             vin_x = v_x + cxy * v_y
         if cyx != 0.0:
             vin_y = v_y + cyx * v_x
-        second_order_step(Ad_x, Bd_x, s_stage_x, vin_x, f_x[k])
-        second_order_step(Ad_y, Bd_y, s_stage_y, vin_y, f_y[k])
-        record_sample(out_x, k, r_x, xm_x, x, ym_x, u_x, ua_x, h_x, s_obs_x, mode_x, cs_x, sat_x)
-        record_sample(out_y, k, r_y, xm_y, y, ym_y, u_y, ua_y, h_y, s_obs_y, mode_y, cs_y, sat_y)
+        second_order_step(px.Ad, px.Bd, px.s_stage, vin_x, f_x[k])
+        second_order_step(py.Ad, py.Bd, py.s_stage, vin_y, f_y[k])
+        record_sample(out_x, k, ax.chain, step_x, x, ym_x, h_x)
+        record_sample(out_y, k, ay.chain, step_y, y, ym_y, h_y)
 
 
-class _AxisState(ChainArrays):
-    """Every parameter and state array of one axis (controller side and plant)."""
+class _AxisState:
+    """One axis of the runner: its arrays and its noise generator (carried between blocks)."""
 
     def __init__(self, config: LoopConfig) -> None:
-        super().__init__(config)
-        self.p_act = config.actuator.as_array()
-        self.s_act = np.zeros(2)
-        self.Ad, self.Bd = config.stage.discretize(self.dt)
-        self.s_stage = np.zeros(2)
-        self.sens_p = config.sensor.as_array(self.dt)
-        self.s_sens = np.zeros(2)
+        self.config = config
+        self.arrays = AxisArrays(ControllerChain(config).arrays, plant_arrays(config))
         self.rng = np.random.default_rng(config.sensor.seed)
 
     def noise(self, n: int) -> np.ndarray:
         """The next ``n`` noise samples (the same stream as ``SensorParams.noise``), m."""
         return self.rng.standard_normal(n) * self.config.sensor.noise_rms
-
-    def as_tuple(self) -> tuple:
-        return (
-            self.taps, self.shaper_buf, float(self.r_scale), self.Adm, self.Bdm, self.s_ref,
-            int(self.mode), self.cp, self.cs, bool(self.lin_on), self.p_obs, self.s_obs,
-            self.amp_p, self.p_act, self.s_act, self.Ad, self.Bd, self.s_stage, self.sens_p,
-            self.s_sens,
-        )
 
 
 class TwoAxisRunner:
@@ -269,7 +254,7 @@ class TwoAxisRunner:
         ax, ay = self.axes
         cxy, cyx = self.config.coupling
         run_two_axis_kernel(
-            xd_x, xd_y, fx, fy, ax.noise(n), ay.noise(n), self.dt, ax.as_tuple(), ay.as_tuple(),
+            xd_x, xd_y, fx, fy, ax.noise(n), ay.noise(n), self.dt, ax.arrays, ay.arrays,
             float(cxy), float(cyx), ox, oy,
         )
         self.samples_done += n
@@ -327,5 +312,6 @@ __all__ = [
     "TwoAxisRunner",
     "simulate_two_axis",
     "run_two_axis_kernel",
+    "AxisArrays",
     "MAX_COUPLING",
 ]
