@@ -209,3 +209,14 @@ def test_pid_integral_tracks_amplifier_saturation_after_the_linearizer():
     def worst(r):
         return np.max(np.abs(r.x - r.x_m)[after])
     assert worst(with_tracking) < 0.6 * worst(runs["none"])
+
+
+def test_per_sample_kernels_take_the_fields_of_the_records_in_their_order():
+    import inspect
+
+    from piezoscan.loop import ControllerArrays, PlantArrays, chain_step, plant_step
+
+    chain = tuple(inspect.signature(chain_step.py_func).parameters)
+    plant = tuple(inspect.signature(plant_step.py_func).parameters)
+    assert chain == (*ControllerArrays._fields, "x_d", "y", "dt")
+    assert plant == (*PlantArrays._fields[:5], "u_a", "f", "dt")

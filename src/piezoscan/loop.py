@@ -222,32 +222,56 @@ def plant_arrays(config: LoopConfig) -> PlantArrays:
     )
 
 
-@njit(cache=True, inline="always")
-def controller_chain_step(c, x_d, y, dt):
-    """Controller side of one sample: x_d, y -> (r, xm, u, u_a, saturated).
+# The per-sample kernels take the fields of the records (named as in the records, in their
+# order) and the loop kernels unpack each record once, before their loop: numba counts a
+# reference each time an array is taken out of a tuple, and doing that inside the loop made
+# the whole loop 30 % slower (measured with benchmarks/bench_loop.py).
 
-    ``c`` is the axis's :class:`ControllerArrays`. Shaper, reference model (eq. 42),
-    controller, linearizer (eq. 8), amplifier, observer (eq. 7), in that order. All states are
-    updated in place.
+
+@njit(cache=True, inline="always")
+def chain_step(
+    taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
+    x_d, y, dt,
+):
+    """Controller side of one sample on the fields of :class:`ControllerArrays`.
+
+    Returns (r, xm, u, u_a, saturated). Shaper, reference model (eq. 42), controller,
+    linearizer (eq. 8), amplifier, observer (eq. 7), in that order; states update in place.
     """
-    r = fir_step(c.taps, c.shaper_buf, x_d) / c.r_scale
-    xm = c.s_ref[0]
-    u = controller_step(c.mode, c.cp, c.cs, r, xm, c.s_ref[1], y, dt)
-    second_order_step(c.Adm, c.Bdm, c.s_ref, r, 0.0)
-    u_ff = linearize(c.p_obs, c.s_obs, u) if c.lin_on else u
-    u_a, saturated = amplifier_step(c.amp_p, u_ff)
-    if c.lin_on:
-        bouc_wen_step(c.p_obs, c.s_obs, u_a, dt)
+    r = fir_step(taps, shaper_buf, x_d) / r_scale
+    xm = s_ref[0]
+    u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt)
+    second_order_step(Adm, Bdm, s_ref, r, 0.0)
+    u_ff = linearize(p_obs, s_obs, u) if lin_on else u
+    u_a, saturated = amplifier_step(amp_p, u_ff)
+    if lin_on:
+        bouc_wen_step(p_obs, s_obs, u_a, dt)
     # The applied voltage as a controller output: undo the linearizer's offset.
-    report_saturation(c.mode, c.cp, c.cs, saturated, u_a + (u - u_ff), dt)
+    report_saturation(mode, cp, cs, saturated, u_a + (u - u_ff), dt)
     return r, xm, u, u_a, saturated
 
 
+@njit(cache=True)
+def controller_chain_step(c, x_d, y, dt):
+    """Controller side of one sample: x_d, y -> (r, xm, u, u_a, saturated).
+
+    ``c`` is the axis's :class:`ControllerArrays` (its states update in place); see
+    :func:`chain_step`.
+    """
+    return chain_step(
+        c.taps, c.shaper_buf, c.r_scale, c.Adm, c.Bdm, c.s_ref, c.mode, c.cp, c.cs, c.lin_on,
+        c.p_obs, c.s_obs, c.amp_p, x_d, y, dt,
+    )
+
+
 @njit(cache=True, inline="always")
-def plant_step(p, u_a, f, dt):
-    """Plant side of one sample: actuator, then stage (``p``: :class:`PlantArrays`); h (m)."""
-    h, v = actuator_drive(p.p_act, p.s_act, u_a, dt)
-    second_order_step(p.Ad, p.Bd, p.s_stage, v, f)
+def plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f, dt):
+    """Plant side of one sample on the fields of :class:`PlantArrays`: actuator then stage.
+
+    Returns the hysteresis h (m) of the sample.
+    """
+    h, v = actuator_drive(p_act, s_act, u_a, dt)
+    second_order_step(Ad, Bd, s_stage, v, f)
     return h
 
 
@@ -257,22 +281,22 @@ def run_kernel(x_d, f, noise, dt, c, p, out):
 
     ``c`` and ``p`` are the axis's :class:`ControllerArrays` and :class:`PlantArrays`.
     """
+    taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p = c
+    p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens = p
     for k in range(x_d.shape[0]):
-        x = p.s_stage[0]
-        y = sensor_step(p.sens_p, p.s_sens, x, noise[k])
-        step = controller_chain_step(c, x_d[k], y, dt)
-        h = plant_step(p, step[3], f[k], dt)
-        record_sample(out, k, c, step, x, y, h)
+        x = s_stage[0]
+        y = sensor_step(sens_p, s_sens, x, noise[k])
+        r, xm, u, u_a, sat = chain_step(
+            taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
+            amp_p, x_d[k], y, dt,
+        )
+        h = plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
+        record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat)
 
 
 @njit(cache=True, inline="always")
-def record_sample(out, k, c, step, x, y, h):
-    """Write sample ``k`` into row ``k`` of ``out`` (columns of SIGNALS[2:]).
-
-    ``c`` is the axis's :class:`ControllerArrays`, ``step`` what :func:`controller_chain_step`
-    returned, ``x``, ``y`` and ``h`` the true and measured displacement and the hysteresis.
-    """
-    r, xm, u, u_a, sat = step
+def record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
+    """Write sample ``k`` of a run into row ``k`` of ``out`` (columns of SIGNALS[2:])."""
     out[k, 0] = r
     out[k, 1] = xm
     out[k, 2] = x
@@ -280,12 +304,12 @@ def record_sample(out, k, c, step, x, y, h):
     out[k, 4] = u
     out[k, 5] = u_a
     out[k, 6] = h
-    out[k, 7] = c.s_obs[0]
-    if c.mode == RMRAC_MODE:
-        out[k, 8] = c.cs[S_PHI0]
-        out[k, 9] = c.cs[S_PHI1]
-        out[k, 10] = c.cs[S_PHI2]
-        out[k, 11] = c.cs[S_EHAT]
+    out[k, 7] = s_obs[0]
+    if mode == RMRAC_MODE:
+        out[k, 8] = cs[S_PHI0]
+        out[k, 9] = cs[S_PHI1]
+        out[k, 10] = cs[S_PHI2]
+        out[k, 11] = cs[S_EHAT]
     out[k, 12] = 1.0 if sat else 0.0
 
 
@@ -499,6 +523,7 @@ __all__ = [
     "simulate",
     "controller_chain_step",
     "plant_step",
+    "chain_step",
     "result_from_output",
     "check_record",
     "N_OUT",

@@ -36,7 +36,7 @@ from ..loop import (
     LoopConfig,
     LoopResult,
     PlantArrays,
-    controller_chain_step,
+    chain_step,
     plant_arrays,
     record_sample,
     result_from_output,
@@ -148,28 +148,40 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
 
     ``ax`` and ``ay`` are the axes' :class:`AxisArrays` (updated in place), ``cxy``, ``cyx``
     the drive coupling coefficients. Per sample: both sensors, both controller chains, both
-    actuators, then the coupled stage.
+    actuators, then the coupled stage. Each record is unpacked once, before the loop, as in
+    :func:`piezoscan.loop.run_kernel`.
     """
-    px, py = ax.plant, ay.plant
+    (taps_x, buf_x, rs_x, Adm_x, Bdm_x, sref_x, mode_x, cp_x, cs_x, lin_x, pobs_x, sobs_x,
+     amp_x) = ax.chain
+    (taps_y, buf_y, rs_y, Adm_y, Bdm_y, sref_y, mode_y, cp_y, cs_y, lin_y, pobs_y, sobs_y,
+     amp_y) = ay.chain
+    p_act_x, s_act_x, Ad_x, Bd_x, s_stage_x, sens_px, s_sens_x = ax.plant
+    p_act_y, s_act_y, Ad_y, Bd_y, s_stage_y, sens_py, s_sens_y = ay.plant
     for k in range(xd_x.shape[0]):
-        x = px.s_stage[0]
-        y = py.s_stage[0]
-        ym_x = sensor_step(px.sens_p, px.s_sens, x, noise_x[k])
-        ym_y = sensor_step(py.sens_p, py.s_sens, y, noise_y[k])
-        step_x = controller_chain_step(ax.chain, xd_x[k], ym_x, dt)
-        step_y = controller_chain_step(ay.chain, xd_y[k], ym_y, dt)
-        h_x, v_x = actuator_drive(px.p_act, px.s_act, step_x[3], dt)
-        h_y, v_y = actuator_drive(py.p_act, py.s_act, step_y[3], dt)
+        x = s_stage_x[0]
+        y = s_stage_y[0]
+        ym_x = sensor_step(sens_px, s_sens_x, x, noise_x[k])
+        ym_y = sensor_step(sens_py, s_sens_y, y, noise_y[k])
+        r_x, xm_x, u_x, ua_x, sat_x = chain_step(
+            taps_x, buf_x, rs_x, Adm_x, Bdm_x, sref_x, mode_x, cp_x, cs_x, lin_x, pobs_x,
+            sobs_x, amp_x, xd_x[k], ym_x, dt,
+        )
+        r_y, xm_y, u_y, ua_y, sat_y = chain_step(
+            taps_y, buf_y, rs_y, Adm_y, Bdm_y, sref_y, mode_y, cp_y, cs_y, lin_y, pobs_y,
+            sobs_y, amp_y, xd_y[k], ym_y, dt,
+        )
+        h_x, v_x = actuator_drive(p_act_x, s_act_x, ua_x, dt)
+        h_y, v_y = actuator_drive(p_act_y, s_act_y, ua_y, dt)
         vin_x = v_x
         vin_y = v_y
         if cxy != 0.0:
             vin_x = v_x + cxy * v_y
         if cyx != 0.0:
             vin_y = v_y + cyx * v_x
-        second_order_step(px.Ad, px.Bd, px.s_stage, vin_x, f_x[k])
-        second_order_step(py.Ad, py.Bd, py.s_stage, vin_y, f_y[k])
-        record_sample(out_x, k, ax.chain, step_x, x, ym_x, h_x)
-        record_sample(out_y, k, ay.chain, step_y, y, ym_y, h_y)
+        second_order_step(Ad_x, Bd_x, s_stage_x, vin_x, f_x[k])
+        second_order_step(Ad_y, Bd_y, s_stage_y, vin_y, f_y[k])
+        record_sample(out_x, k, r_x, xm_x, x, ym_x, u_x, ua_x, h_x, sobs_x, mode_x, cs_x, sat_x)
+        record_sample(out_y, k, r_y, xm_y, y, ym_y, u_y, ua_y, h_y, sobs_y, mode_y, cs_y, sat_y)
 
 
 class _AxisState:
