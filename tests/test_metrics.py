@@ -60,9 +60,9 @@ def test_window_selects_half_open_interval():
 
 def test_exclude_after_drops_duration_after_each_event():
     t = np.arange(10) * 0.25
-    keep = exclude_after(t, np.array([0.5, 1.75]), 0.5)
+    keep = exclude_after(t, np.array([0.5, 1.75]), 0.5, 4.0)
     np.testing.assert_array_equal(np.flatnonzero(~keep), [2, 3, 7, 8])
-    assert exclude_after(t, np.array([]), 0.5).all()
+    assert exclude_after(t, np.array([]), 0.5, 4.0).all()
     # combined with window and used in a score
     err = np.zeros(10)
     err[[2, 8]] = 1.0  # transients right after the events
@@ -107,3 +107,15 @@ def test_mask_intervals_lists_the_runs_of_selected_samples():
     mask = np.array([0, 1, 1, 0, 0, 1, 1, 1, 0, 1], dtype=bool)
     got = mask_intervals(t, mask)
     np.testing.assert_allclose(got, [[0.1, 0.2], [0.5, 0.7], [0.9, 0.9]])
+
+
+def test_exclude_after_drops_every_sample_within_the_duration_on_the_sample_grid():
+    fs = 4.0
+    t = np.arange(12) / fs
+    # 0.3 s at 4 Hz is 1.2 samples: the samples at 0.5 s and 0.75 s lie within 0.3 s of the
+    # event at 0.5 s; an event time a hair off its sample still drops that sample.
+    keep = exclude_after(t, np.array([0.5 + 1e-12, 2.0 - 1e-12]), 0.3, fs)
+    np.testing.assert_array_equal(np.flatnonzero(~keep), [2, 3, 8, 9])
+    # an integer number of samples computed in floating point stays that number
+    keep = exclude_after(t, np.array([0.5]), 0.1 * 7.5, fs)
+    np.testing.assert_array_equal(np.flatnonzero(~keep), [2, 3, 4])

@@ -44,13 +44,35 @@ def window(t: np.ndarray, start: float, stop: float = np.inf) -> np.ndarray:
     return (t >= start) & (t < stop)
 
 
-def exclude_after(t: np.ndarray, events: np.ndarray, duration: float) -> np.ndarray:
-    """Mask that drops ``duration`` seconds after each event time (e.g. square-wave edges)."""
-    t = np.asarray(t, dtype=float)
-    keep = np.ones(t.shape[0], dtype=bool)
-    tol = 1e-9  # s: an event computed as k * period may land a rounding error past its sample
-    for te in np.asarray(events, dtype=float):
-        keep &= ~((t >= te - tol) & (t < te + duration - tol))
+def exclude_after(
+    t: np.ndarray, events: np.ndarray, duration: float, sample_rate_hz: float
+) -> np.ndarray:
+    """Mask that drops the samples within ``duration`` seconds after each event.
+
+    Counted on the sample grid, so rounding in the event times cannot move the edge sample:
+    an event at time te is sample e = round(te fs); sample k is dropped when
+    e <= k < e + duration fs (at least the event's own sample). Used for the samples after
+    the edges of a square reference (Table I, scenario ``metrics.exclude_after_edges_s``).
+
+    Parameters
+    ----------
+    t : ndarray
+        Sample times, s (on the grid k / fs).
+    events : ndarray
+        Event times, s.
+    duration : float
+        Time dropped after each event, s.
+    sample_rate_hz : float
+        The sample rate fs of ``t``, Hz.
+    """
+    fs = float(sample_rate_hz)
+    k = np.rint(np.asarray(t, dtype=float) * fs)
+    keep = np.ones(k.shape[0], dtype=bool)
+    # A duration of an integer number of samples, computed in floating point, may land a
+    # rounding error above it: 1e-6 of a sample is far above that and far below a sample.
+    span = max(duration * fs - 1e-6, 0.5)
+    for e in np.rint(np.asarray(events, dtype=float) * fs):
+        keep &= ~((k >= e) & (k < e + span))
     return keep
 
 

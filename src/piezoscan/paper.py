@@ -170,7 +170,7 @@ def square_exclusion(setup: PaperSetup) -> float:
 
 def _square_window(t: np.ndarray, setup: PaperSetup, exclude: float | None = None) -> np.ndarray:
     d = square_exclusion(setup) if exclude is None else exclude
-    return metrics.exclude_after(t, ref.square_edges(t, SQUARE_HZ), d)
+    return metrics.exclude_after(t, ref.square_edges(t, SQUARE_HZ), d, setup.sample_rate_hz)
 
 
 EXPERIMENTS = {

@@ -44,6 +44,7 @@ import numpy as np
 from ..control.feedforward import FeedforwardParams
 from ..hysteresis import BoucWenParams
 from ..loop import LoopConfig, LoopResult, open_loop_gain, simulate
+from ..metrics import exclude_after
 from ..metrics import window as time_window
 from ..references import REFERENCE_KINDS, ReferenceSpec, square_edges, time_vector
 from ..stage import AmplifierParams, StageParams
@@ -159,15 +160,10 @@ class Scenario:
         t = np.asarray(t, dtype=float)
         mask = time_window(t, *self.window_s)
         if self.exclude_after_edges_s > 0.0 and t.shape[0]:
-            # On the sample grid: an edge at time te is sample round(te fs); the samples from
-            # there on for round(d fs) samples are skipped (times compared as floats would
-            # miss the edge sample when te is a hair above it).
-            fs = self.config.sample_rate_hz
-            k = np.rint(t * fs)
-            edges = np.rint(square_edges(t, self.reference.frequency_hz) * fs)
-            skip = max(1, int(round(self.exclude_after_edges_s * fs)))
-            for e in edges:
-                mask &= ~((k >= e) & (k < e + skip))
+            edges = square_edges(t, self.reference.frequency_hz)
+            mask &= exclude_after(
+                t, edges, self.exclude_after_edges_s, self.config.sample_rate_hz
+            )
         return mask
 
     def run(self) -> LoopResult:
