@@ -77,8 +77,7 @@ class StageParams:
         f = check_positive("natural_frequency_hz", natural_frequency_hz)
         z = check_range("damping_ratio", damping_ratio, 0.0, 1.0, low_open=True, high_open=True)
         g = check_positive("dc_gain_m_per_v", dc_gain_m_per_v)
-        wn = 2.0 * math.pi * f
-        return cls(a0=wn * wn, a1=2.0 * z * wn, b0=g * wn * wn, b1=disturbance_gain)
+        return cls(**modal_coefficients(2.0 * math.pi * f, z, g), b1=disturbance_gain)
 
     @classmethod
     def from_physical(
@@ -150,6 +149,27 @@ class StageParams:
 
         A, B, C, D = self.matrices()
         return control.ss(A, B, C, D, inputs=["v", "f"], outputs=["x"], states=["x", "xdot"])
+
+
+def modal_coefficients(wn: float, zeta: float, gain: float) -> dict[str, float]:
+    """Coefficients of eq (41) of the modal form (eq. 10): a0 = wn^2, a1 = 2 zeta wn, b0 = g wn^2.
+
+    Parameters
+    ----------
+    wn : float
+        Undamped natural frequency, rad/s.
+    zeta : float
+        Damping ratio.
+    gain : float
+        DC gain from v to X, m/V.
+
+    Returns
+    -------
+    dict
+        ``a0`` (1/s^2), ``a1`` (1/s) and ``b0`` (m/(V s^2)), the keywords of
+        :class:`StageParams` (which checks them).
+    """
+    return {"a0": wn * wn, "a1": 2.0 * zeta * wn, "b0": gain * wn * wn}
 
 
 def zoh(A: np.ndarray, B: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from piezoscan.hysteresis import Actuator, BoucWenParams
 from piezoscan.identify import fit_frf, fit_step, generate, rig_record, stage_input
 from piezoscan.identify.data import Record
 from piezoscan.identify.stage_fit import half_power, log_decrement, step_response, zoh_frf
@@ -143,6 +144,16 @@ def test_frf_through_the_actuator_on_the_simulated_rig():
     raw = rig_record(u, cfg)
     fit = fit_frf(stage_input(raw, cfg.actuator, u_rest=0.0), period=5000)
     _check_eq41(fit, rel=0.01)
+
+
+def test_stage_input_is_the_drive_the_simulated_actuator_gives():
+    # v of stage_input is computed as hysteresis.actuator_drive computes the stage's drive.
+    act = BoucWenParams(x0=3e-7, kv=1.1e-7)
+    _, u = generate("multisine", FS, duration=0.05)
+    rec = Record(np.arange(u.shape[0]) / FS, u, np.zeros_like(u))
+    v = stage_input(rec, act, u_rest=0.0).u
+    actuator = Actuator(act, rec.sample_time)
+    np.testing.assert_array_equal(v, [actuator.drive(uk)[1] for uk in u])
 
 
 def test_step_errors_say_what_is_wrong():

@@ -29,8 +29,8 @@ import numpy as np
 from scipy import signal
 from scipy.optimize import least_squares
 
-from ..hysteresis import BoucWenParams, simulate_hysteresis
-from ..stage import StageParams
+from ..hysteresis import BoucWenParams, actuator_displacement, simulate_hysteresis
+from ..stage import StageParams, modal_coefficients
 from .data import Record, validate
 
 STAGE_NAMES = ("wn", "zeta", "gain")
@@ -102,13 +102,29 @@ def stage_input(rec: Record, actuator: BoucWenParams, u_rest: float | None = Non
     """Replace the applied voltage by the actuator displacement in volts, v = u + (x0 + h)/kv.
 
     ``h`` is simulated with the compiled kernel from rest (h = 0) at voltage ``u_rest``
-    (default: the first sample's voltage), at the record's sample time.
+    (default: the first sample's voltage), at the record's sample time, and v = x_pa / kv is
+    computed as :func:`piezoscan.hysteresis.actuator_drive` computes the drive of the
+    simulated stage (eqs. 3-5 with 41), so the two agree to the last bit.
+
+    Parameters
+    ----------
+    rec : Record
+        Applied voltage (V) and measured displacement (m).
+    actuator : BoucWenParams
+        The identified actuator (eq. 9).
+    u_rest : float, optional
+        Voltage the actuator rests at before the record, V.
+
+    Returns
+    -------
+    Record
+        The record with ``u`` replaced by v (V).
     """
     u = np.ascontiguousarray(rec.u, dtype=float)
     u0 = float(u[0]) if u_rest is None else float(u_rest)
-    h = simulate_hysteresis(actuator.as_array(), np.concatenate([[u0], u]), rec.sample_time,
-                            0.0)[1:]
-    v = u + (actuator.x0 + h) / actuator.kv
+    p = actuator.as_array()
+    h = simulate_hysteresis(p, np.concatenate([[u0], u]), rec.sample_time, 0.0)[1:]
+    v = actuator_displacement(p, u, h) / actuator.kv
     return Record(rec.t, v, rec.x, rec.source, rec.columns, rec.units, rec.lines)
 
 
@@ -121,7 +137,7 @@ def step_response(t: np.ndarray, wn: float, zeta: float) -> np.ndarray:
 
 def zoh_frf(f_hz: np.ndarray, wn: float, zeta: float, gain: float, sample_time: float):
     """FRF of the ZOH-discretised eq (10) at frequencies ``f_hz`` (x[k] before the update)."""
-    Ad, Bd = StageParams(a0=wn * wn, a1=2 * zeta * wn, b0=gain * wn * wn).discretize(sample_time)
+    Ad, Bd = StageParams(**modal_coefficients(wn, zeta, gain)).discretize(sample_time)
     z = np.exp(2j * np.pi * np.asarray(f_hz) * sample_time)
     det = (z - Ad[0, 0]) * (z - Ad[1, 1]) - Ad[0, 1] * Ad[1, 0]
     return ((z - Ad[1, 1]) * Bd[0, 0] + Ad[0, 1] * Bd[1, 0]) / det
@@ -157,7 +173,7 @@ def _finish(method, rec, wn, zeta, gain, cov_modal, b1, rmse, guess, curves) -> 
             reasons.append("correlated with " + ", ".join(others))
         if reasons:
             flagged.append(f"{k}: " + "; ".join(reasons))
-    params = StageParams(a0=wn * wn, a1=2 * zeta * wn, b0=gain * wn * wn, b1=b1)
+    params = StageParams(**modal_coefficients(wn, zeta, gain), b1=b1)
     return StageFit(params, method, wn, zeta, gain, errors, corr, flagged, rmse, guess, rec,
                     curves)
 
