@@ -39,28 +39,33 @@ its (then large) standard error.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
-from ..hysteresis import DELTA_FORMS, BoucWenParams, actuator_displacement, simulate_hysteresis
+from ..hysteresis import DELTA_FORMS, BoucWenParams, actuator_displacement
 from ..metrics import loop_width
 from ..validation import check_choice
 from .data import Record, validate
+from .hysteresis_problem import FIT_VARIABLES as FIT_VARIABLES
+from .hysteresis_problem import (
+    H_REF,
+    PARAM_NAMES,
+    Q_KV,
+    Q_X0,
+    RES_SCALE,
+    SIMULATED,
+    FitProblem,
+    bounds,
+    inside,
+    theta_of,
+    with_linear,
+)
+from .model_file import ACTUATOR_UNITS
 
-PARAM_NAMES = ("kv", "x0", "A", "beta", "gamma", "n", "delta")
-"""Physical parameters, in the order of every vector and matrix of a :class:`HysteresisFit`."""
-FIT_VARIABLES = ("kv_s", "x0_um", "ln_A", "ln_sU", "dU", "n", "delta_s")
-"""Scaled fit variables (see the module notes)."""
-PARAM_UNITS = {
-    "kv": "m/V", "x0": "m", "A": "m/V", "beta": "V^-1 m^(1-n)", "gamma": "V^-1 m^(1-n)",
-    "n": "1", "delta": "m/(V s)",
-}
-H_REF = 1e-6
-"""Reference displacement of the scaled shape parameters, m."""
-_RES_SCALE = 1e-9  # residuals in nm
+PARAM_UNITS = ACTUATOR_UNITS
+"""SI unit of each physical parameter (the model file's table; delta in the printed form)."""
 CORR_LIMIT = 0.95
 REL_STD_LIMIT = 0.10
 
@@ -144,101 +149,6 @@ class HysteresisFit:
         return out
 
 
-class _Problem:
-    """The record, its scales and the map between fit variables and parameters."""
-
-    def __init__(self, rec: Record, delta_form: str, substeps: int, warmup: float) -> None:
-        self.u = np.ascontiguousarray(rec.u, dtype=float)
-        self.x = np.ascontiguousarray(rec.x, dtype=float)
-        self.dt = rec.sample_time
-        self.form = delta_form
-        self.substeps = substeps
-        self.mask = rec.t - rec.t[0] >= warmup
-        if self.mask.sum() < 20:
-            raise ValueError(f"warmup = {warmup:g} s leaves fewer than 20 samples to fit")
-        self.U = float(np.ptp(self.u))
-        xspan = float(np.ptp(self.x))
-        if not xspan > 0.0:
-            raise ValueError("the displacement does not move: nothing to fit")
-        self.kv_s = xspan / self.U
-        # Delta scale: 0.1 kv_s, in m/(V s) for the printed form and m/V for the rate form.
-        self.delta_s = 0.1 * self.kv_s
-        self.n_eval = 0
-        self.p = BoucWenParams(delta_form=delta_form, substeps=substeps).as_array()
-
-    # -- variables -------------------------------------------------------------------------
-    def physical(self, q: np.ndarray) -> np.ndarray:
-        kv = q[0] * self.kv_s
-        x0 = q[1] * H_REF
-        A = math.exp(q[2]) * self.kv_s
-        n = q[5]
-        s = math.exp(q[3]) / self.U
-        d = q[4] / self.U
-        scale = H_REF ** (1.0 - n)
-        beta = 0.5 * (s + d) * scale
-        gamma = 0.5 * (s - d) * scale
-        delta = q[6] * self.delta_s
-        return np.array([kv, x0, A, beta, gamma, n, delta])
-
-    def to_q(self, theta: np.ndarray) -> np.ndarray:
-        kv, x0, A, beta, gamma, n, delta = theta
-        scale = H_REF ** (n - 1.0)
-        s = (beta + gamma) * scale
-        d = (beta - gamma) * scale
-        return np.array([kv / self.kv_s, x0 / H_REF, math.log(A / self.kv_s),
-                         math.log(s * self.U), d * self.U, n, delta / self.delta_s])
-
-    def params(self, q: np.ndarray) -> BoucWenParams:
-        kv, x0, A, beta, gamma, n, delta = self.physical(q)
-        return BoucWenParams(kv=kv, A=A, beta=beta, gamma=gamma, n=n, delta=delta, x0=x0,
-                             delta_form=self.form, substeps=self.substeps)
-
-    # -- model ------------------------------------------------------------------------------
-    def h(self, q: np.ndarray, u: np.ndarray | None = None, dt: float | None = None):
-        th = self.physical(q)
-        p = self.p.copy()
-        p[2], p[3], p[4], p[5], p[6] = th[2], th[3], th[4], th[5], th[6]
-        self.n_eval += 1
-        return simulate_hysteresis(p, self.u if u is None else u, self.dt if dt is None else dt,
-                                   0.0)
-
-    def residual(self, q: np.ndarray) -> np.ndarray:
-        h = self.h(q)
-        xm = q[0] * self.kv_s * self.u + q[1] * H_REF + h
-        return ((xm - self.x) / _RES_SCALE)[self.mask]
-
-    def jacobian(self, q: np.ndarray, central: bool = False) -> np.ndarray:
-        """Jacobian of :meth:`residual`: kv and x0 analytic, the rest by finite differences."""
-        m = self.mask
-        J = np.empty((int(m.sum()), 7))
-        J[:, 0] = (self.kv_s * self.u / _RES_SCALE)[m]
-        J[:, 1] = H_REF / _RES_SCALE
-        h0 = None if central else self.h(q)
-        for j in range(2, 7):
-            step = 1e-4 * max(1.0, abs(q[j])) if central else 1e-6 * max(1.0, abs(q[j]))
-            qp = q.copy()
-            qp[j] += step
-            if central:
-                qm = q.copy()
-                qm[j] -= step
-                J[:, j] = ((self.h(qp) - self.h(qm)) / (2 * step) / _RES_SCALE)[m]
-            else:
-                J[:, j] = ((self.h(qp) - h0) / step / _RES_SCALE)[m]
-        return J
-
-
-def _bounds() -> tuple[np.ndarray, np.ndarray]:
-    lo = np.array([0.01, -1e3, math.log(1e-3), math.log(1e-2), 0.0, 0.6, -20.0])
-    hi = np.array([10.0, 1e3, math.log(5.0), math.log(1e3), 100.0, 2.5, 20.0])
-    return lo, hi
-
-
-def _linear_kv_x0(u: np.ndarray, target: np.ndarray) -> tuple[float, float]:
-    M = np.column_stack([u, np.ones_like(u)])
-    (kv, x0), *_ = np.linalg.lstsq(M, target, rcond=None)
-    return float(kv), float(x0)
-
-
 def fit_hysteresis(
     rec: Record,
     *,
@@ -285,65 +195,78 @@ def fit_hysteresis(
     """
     check_choice("delta_form", delta_form, DELTA_FORMS)
     validate(rec, min_voltage_span=min_voltage_span, need_reversal=True)
-    prob = _Problem(rec, delta_form, substeps, warmup)
-    lo, hi = _bounds()
-    k = max(1, rec.n // decimate_to)
-    u_dec, x_dec, m_dec = prob.u[::k].copy(), prob.x[::k], prob.mask[::k]
-    dt_dec = prob.dt * k
-
-    def vp_cost(z: np.ndarray) -> float:
-        q = np.concatenate([[1.0, 0.0], z])
-        h = prob.h(q, u_dec, dt_dec)
-        kv, x0 = _linear_kv_x0(u_dec[m_dec], (x_dec - h)[m_dec])
-        r = (kv * u_dec + x0 + h - x_dec)[m_dec]
-        return float(np.dot(r, r))
-
+    prob = FitProblem(rec, delta_form, substeps, warmup)
+    lo, hi = bounds()
     if initial is not None:
-        q0 = prob.to_q(np.array([getattr(initial, p) for p in PARAM_NAMES]))
-        q0 = np.clip(q0, lo + 1e-9, hi - 1e-9)
+        q0 = inside(prob.to_q(theta_of(initial)), lo, hi)
     elif global_budget > 0:
-        de = differential_evolution(
-            vp_cost, list(zip(lo[2:], hi[2:], strict=True)), seed=seed, maxiter=global_budget,
-            popsize=8, tol=1e-8, polish=False, init="sobol", updating="deferred",
-        )
-        z = de.x
-        q0 = np.concatenate([[1.0, 0.0], z])
+        q0 = _global_search(prob, max(1, rec.n // decimate_to), seed, global_budget, lo, hi)
     else:
-        q0 = prob.to_q(np.array([getattr(BoucWenParams(delta_form=delta_form), p)
-                                 for p in PARAM_NAMES]))
-        q0 = np.clip(q0, lo + 1e-9, hi - 1e-9)
-    # kv, x0 for the start by linear least squares.
-    h = prob.h(q0)
-    kv, x0 = _linear_kv_x0(prob.u[prob.mask], (prob.x - h)[prob.mask])
-    q0[0] = np.clip(kv / prob.kv_s, lo[0] + 1e-9, hi[0] - 1e-9)
-    q0[1] = np.clip(x0 / H_REF, lo[1] + 1e-9, hi[1] - 1e-9)
-
-    # Local pass on a less decimated record, then on the full record.
-    full = (prob.u, prob.x, prob.mask, prob.dt)
-    k = max(1, rec.n // (4 * decimate_to))
-    if k > 1:
-        prob.u, prob.x, prob.mask, prob.dt = (prob.u[::k].copy(), prob.x[::k], prob.mask[::k],
-                                              prob.dt * k)
-        sol = least_squares(prob.residual, q0, jac=prob.jacobian, bounds=(lo, hi),
-                            x_scale="jac", max_nfev=60)
-        q0 = sol.x
-        prob.u, prob.x, prob.mask, prob.dt = full
-    sol = least_squares(prob.residual, q0, jac=prob.jacobian, bounds=(lo, hi), x_scale="jac",
-                        max_nfev=40, xtol=1e-10, ftol=1e-12)
-    q = sol.x
+        q0 = inside(prob.to_q(theta_of(BoucWenParams(delta_form=delta_form))), lo, hi)
+    _solve_linear(prob, q0, lo, hi)
+    q = _local_search(prob, q0, lo, hi, max(1, rec.n // (4 * decimate_to)))
     return _report(prob, q, rec, seed, warmup)
 
 
-def _report(prob: _Problem, q: np.ndarray, rec: Record, seed: int, warmup: float):
-    r = prob.residual(q) * _RES_SCALE
+def _global_search(
+    prob: FitProblem, k: int, seed: int, budget: int, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """Start of the local search: differential evolution over the simulated variables.
+
+    The search runs on every ``k``-th sample with kv and x0 solved linearly for each candidate
+    (variable projection), for ``budget`` generations from a Sobol population seeded by
+    ``seed``. Returns q with kv and x0 still to be set (:func:`_solve_linear`).
+    """
+
+    def vp_cost(z: np.ndarray) -> float:
+        h = prob.h(with_linear(z))
+        kv, x0 = prob.linear_kv_x0(h)
+        r = (kv * prob.u + x0 + h - prob.x)[prob.mask]
+        return float(np.dot(r, r))
+
+    with prob.decimated(k):
+        de = differential_evolution(
+            vp_cost, list(zip(lo[SIMULATED], hi[SIMULATED], strict=True)), seed=seed,
+            maxiter=budget, popsize=8, tol=1e-8, polish=False, init="sobol", updating="deferred",
+        )
+    return with_linear(de.x)
+
+
+def _solve_linear(prob: FitProblem, q0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """Set kv and x0 of the start ``q0`` in place, by linear least squares on the record."""
+    kv, x0 = prob.linear_kv_x0(prob.h(q0))
+    q0[Q_KV] = inside(kv / prob.kv_s, lo[Q_KV], hi[Q_KV])
+    q0[Q_X0] = inside(x0 / H_REF, lo[Q_X0], hi[Q_X0])
+
+
+def _local_search(
+    prob: FitProblem, q0: np.ndarray, lo: np.ndarray, hi: np.ndarray, k: int
+) -> np.ndarray:
+    """Bounded least squares from ``q0``: on every ``k``-th sample first (if k > 1), then all."""
+    if k > 1:
+        with prob.decimated(k):
+            sol = least_squares(prob.residual, q0, jac=prob.jacobian, bounds=(lo, hi),
+                                x_scale="jac", max_nfev=60)
+        q0 = sol.x
+    sol = least_squares(prob.residual, q0, jac=prob.jacobian, bounds=(lo, hi), x_scale="jac",
+                        max_nfev=40, xtol=1e-10, ftol=1e-12)
+    return sol.x
+
+
+def _report(
+    prob: FitProblem, q: np.ndarray, rec: Record, seed: int, warmup: float
+) -> HysteresisFit:
+    """The fit at ``q``: standard errors, correlations, flags and fit quality."""
+    r = prob.residual(q) * RES_SCALE
     J = prob.jacobian(q, central=True)
     n_res, n_par = J.shape
-    s2 = float(np.dot(r / _RES_SCALE, r / _RES_SCALE)) / max(1, n_res - n_par)
+    s2 = float(np.dot(r / RES_SCALE, r / RES_SCALE)) / max(1, n_res - n_par)
     JTJ = J.T @ J
     cov_q = np.linalg.pinv(JTJ) * s2
     # Change of variables theta(q): Jacobian by central differences.
-    T = np.empty((7, 7))
-    for j in range(7):
+    n_theta = len(PARAM_NAMES)
+    T = np.empty((n_theta, n_theta))
+    for j in range(n_theta):
         step = 1e-6 * max(1.0, abs(q[j]))
         qp, qm = q.copy(), q.copy()
         qp[j] += step
@@ -361,7 +284,7 @@ def _report(prob: _Problem, q: np.ndarray, rec: Record, seed: int, warmup: float
             reasons.append(f"relative std error {100 * std[i] / abs(theta[i]):.3g} %")
         if name == "x0" and std[i] > REL_STD_LIMIT * float(np.ptp(rec.x)):
             reasons.append("std error above 10 % of the displacement span")
-        others = [f"{PARAM_NAMES[j]} ({corr[i, j]:+.3f})" for j in range(7)
+        others = [f"{PARAM_NAMES[j]} ({corr[i, j]:+.3f})" for j in range(n_theta)
                   if j != i and abs(corr[i, j]) > CORR_LIMIT]
         if others:
             reasons.append("correlated with " + ", ".join(others))
