@@ -226,6 +226,103 @@ def _check_window(ctx: _Context, window: tuple[float, float], duration: float) -
 
 
 
+def _plant(
+    ctx: _Context, checked: dict[str, Any], sec: dict[str, dict]
+) -> tuple[StageParams, BoucWenParams, dict[str, Any] | None]:
+    """Stage, actuator and model-file metadata: from ``model.file`` or the two tables."""
+    if "file" not in sec["model"]:
+        stage = _stage(ctx, sec["stage"])
+        actuator = _build(ctx, "actuator", BoucWenParams, **_bouc_wen_kwargs(sec["actuator"]))
+        return stage, actuator, None
+    for name in ("stage", "actuator"):
+        extra = [k for k in sec[name] if not (name == "actuator" and k in _INTEGRATION_KEYS)]
+        if extra:
+            key = f"{name}.{extra[0]}"
+            raise ctx.error(
+                f"{key} conflicts with model.file, which gives the stage and actuator; "
+                "allowed beside it: actuator.substeps, actuator.max_substep_v",
+                key,
+            )
+    actuator, stage, metadata = _model(ctx, checked)
+    integration = {k: v for k, v in sec["actuator"].items() if k in _INTEGRATION_KEYS}
+    if integration:
+        actuator = _build(ctx, "actuator", replace, actuator, **integration)
+    return stage, actuator, metadata
+
+
+def _shaper_model(ctx: _Context, sh: dict[str, Any], stage: StageParams) -> StageParams | None:
+    """The mode the shaper is designed for, when the scenario sets one apart from the stage."""
+    if "design_frequency_hz" not in sh and "design_damping_ratio" not in sh:
+        return None
+    return _build(
+        ctx, "shaper", StageParams.from_modal,
+        sh.get("design_frequency_hz", stage.natural_frequency_hz),
+        sh.get("design_damping_ratio", stage.zeta),
+        stage.dc_gain,
+    )
+
+
+def _loop_config(
+    ctx: _Context, checked: dict[str, Any], sec: dict[str, dict]
+) -> tuple[LoopConfig, dict[str, Any] | None]:
+    """The loop's configuration from the checked tables, and the model file's metadata."""
+    run = sec["run"]
+    stage, actuator, metadata = _plant(ctx, checked, sec)
+    amplifier = _build(ctx, "amplifier", AmplifierParams, **sec["amplifier"])
+    sh = sec["shaper"]
+    ctl = sec["controller"]
+    config = _build(
+        ctx, "run", LoopConfig,
+        sample_rate_hz=run.get("sample_rate_hz", LoopConfig.sample_rate_hz),
+        stage=stage,
+        actuator=actuator,
+        observer=_observer(ctx, sec["observer"], actuator),
+        amplifier=amplifier,
+        sensor=_sensor(ctx, sec["sensor"], run.get("seed", 0)),
+        controller=ctl.get("type", "rmrac"),
+        rmrac=_rmrac(ctx, ctl.get("rmrac", {})),
+        pid=_pid(ctx, ctl.get("pid", {}), amplifier),
+        shaper=sh.get("type", "zvd"),
+        shaper_model=_shaper_model(ctx, sh, stage),
+        shaper_method=sh.get("method", "split"),
+        linearize=sec["observer"].get("linearize", True),
+    )
+    gain = ctl.get("open", {}).get("gain", "auto")
+    if gain == "auto":
+        gain = _build(ctx, "controller.open", open_loop_gain, config)
+    config = replace(config, feedforward=_build(ctx, "controller.open", FeedforwardParams, gain))
+    _build(ctx, "shaper", config.shaper_taps)
+    return config, metadata
+
+
+def _duration(ctx: _Context, run: dict[str, Any], reference: ReferenceSpec, fs: float) -> float:
+    """``run.duration_s``, or the length of a reference file when it is left out."""
+    if "duration_s" in run:
+        return _check_duration(ctx, run["duration_s"], fs)
+    if reference.kind == "file":
+        return _check_duration(ctx, reference.file_duration(fs), fs)
+    raise ctx.error(
+        "run.duration_s is missing; allowed: a number > 0 (seconds); it may be left out "
+        'only with reference.kind = "file"',
+        "run.duration_s",
+    )
+
+
+def _metrics_window(
+    ctx: _Context, m: dict[str, Any], reference: ReferenceSpec, duration: float
+) -> tuple[float, float]:
+    """The scoring window (start, stop), s, checked against the run and the reference."""
+    window = (m.get("start_s", 0.0), m.get("stop_s", math.inf))
+    _check_window(ctx, window, duration)
+    if "exclude_after_edges_s" in m and reference.kind != "square":
+        raise ctx.error(
+            f'metrics.exclude_after_edges_s is used with reference.kind = "square" only (this '
+            f'scenario has kind = "{reference.kind}")',
+            "metrics.exclude_after_edges_s",
+        )
+    return window
+
+
 def parse_scenario(
     data: dict[str, Any], base_dir: str | Path = ".", source: str = "<string>"
 ) -> Scenario:
@@ -252,103 +349,22 @@ def parse_scenario(
     ctx = _Context(source, Path(base_dir))
     checked = _check_table(ctx, data, SCHEMA)
     sec = {name: checked.get(name, {}) for name in SCHEMA}
-    run = sec["run"]
-    fs = run.get("sample_rate_hz", LoopConfig.sample_rate_hz)
-
-    metadata = None
-    if "file" in sec["model"]:
-        for name in ("stage", "actuator"):
-            extra = [k for k in sec[name]
-                     if not (name == "actuator" and k in _INTEGRATION_KEYS)]
-            if extra:
-                key = f"{name}.{extra[0]}"
-                raise ctx.error(
-                    f"{key} conflicts with model.file, which gives the stage and actuator; "
-                    "allowed beside it: actuator.substeps, actuator.max_substep_v",
-                    key,
-                )
-        actuator, stage, metadata = _model(ctx, checked)
-        integration = {k: v for k, v in sec["actuator"].items() if k in _INTEGRATION_KEYS}
-        if integration:
-            actuator = _build(ctx, "actuator", replace, actuator, **integration)
-    else:
-        stage = _stage(ctx, sec["stage"])
-        actuator = _build(ctx, "actuator", BoucWenParams, **_bouc_wen_kwargs(sec["actuator"]))
-
-    observer = _observer(ctx, sec["observer"], actuator)
-    amplifier = _build(ctx, "amplifier", AmplifierParams, **sec["amplifier"])
-    sensor = _sensor(ctx, sec["sensor"], run.get("seed", 0))
-
-    sh = sec["shaper"]
-    shaper_model = None
-    if "design_frequency_hz" in sh or "design_damping_ratio" in sh:
-        shaper_model = _build(
-            ctx, "shaper", StageParams.from_modal,
-            sh.get("design_frequency_hz", stage.natural_frequency_hz),
-            sh.get("design_damping_ratio", stage.zeta),
-            stage.dc_gain,
-        )
-
-    ctl = sec["controller"]
-    rmrac = _rmrac(ctx, ctl.get("rmrac", {}))
-    pid = _pid(ctx, ctl.get("pid", {}), amplifier)
-    gain = ctl.get("open", {}).get("gain", "auto")
-
-    config = _build(
-        ctx, "run", LoopConfig,
-        sample_rate_hz=fs,
-        stage=stage,
-        actuator=actuator,
-        observer=observer,
-        amplifier=amplifier,
-        sensor=sensor,
-        controller=ctl.get("type", "rmrac"),
-        rmrac=rmrac,
-        pid=pid,
-        shaper=sh.get("type", "zvd"),
-        shaper_model=shaper_model,
-        shaper_method=sh.get("method", "split"),
-        linearize=sec["observer"].get("linearize", True),
-    )
-    if gain == "auto":
-        gain = _build(ctx, "controller.open", open_loop_gain, config)
-    config = replace(config, feedforward=_build(ctx, "controller.open", FeedforwardParams, gain))
-    _build(ctx, "shaper", config.shaper_taps)
-
+    config, metadata = _loop_config(ctx, checked, sec)
     reference = _reference(ctx, sec["reference"])
-    if "duration_s" in run:
-        duration = _check_duration(ctx, run["duration_s"], fs)
-    elif reference.kind == "file":
-        duration = _check_duration(ctx, reference.file_duration(fs), fs)
-    else:
-        raise ctx.error(
-            "run.duration_s is missing; allowed: a number > 0 (seconds); it may be left out "
-            'only with reference.kind = "file"',
-            "run.duration_s",
-        )
+    duration = _duration(ctx, sec["run"], reference, config.sample_rate_hz)
     m = sec["metrics"]
-    window = (m.get("start_s", 0.0), m.get("stop_s", math.inf))
-    _check_window(ctx, window, duration)
-    if "exclude_after_edges_s" in m and reference.kind != "square":
-        raise ctx.error(
-            f'metrics.exclude_after_edges_s is used with reference.kind = "square" only (this '
-            f'scenario has kind = "{reference.kind}")',
-            "metrics.exclude_after_edges_s",
-        )
-
     out = sec["output"]
-    output = OutputOptions(
-        dir=ctx.path("output.dir", out["dir"], must_exist=False) if "dir" in out else None,
-        format=out.get("format", "csv"),
-        plots=out.get("plots", True),
-    )
     scenario = Scenario(
         config=config,
         reference=reference,
         duration_s=duration,
-        window_s=window,
+        window_s=_metrics_window(ctx, m, reference, duration),
         exclude_after_edges_s=m.get("exclude_after_edges_s", 0.0),
-        output=output,
+        output=OutputOptions(
+            dir=ctx.path("output.dir", out["dir"], must_exist=False) if "dir" in out else None,
+            format=out.get("format", "csv"),
+            plots=out.get("plots", True),
+        ),
         source=source,
         data=data,
         model_metadata=metadata,
