@@ -12,19 +12,22 @@ gives the line of the file.
 
 from __future__ import annotations
 
-import csv
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..io.csv_table import read_table
+from ..units import M_PER_NM, M_PER_UM
+
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6}
 VOLTAGE_UNITS = {"V": 1.0, "mV": 1e-3, "kV": 1e3}
-DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "nm": 1e-9}
+DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1e-3, "um": M_PER_UM, "µm": M_PER_UM, "nm": M_PER_NM}
 ROLES = ("t", "u", "x")
 """Column roles: time, applied voltage, displacement."""
 _UNIT_TABLES = {"t": TIME_UNITS, "u": VOLTAGE_UNITS, "x": DISPLACEMENT_UNITS}
+_LABELS = {"t": "time", "u": "voltage", "x": "displacement"}
 DEFAULT_UNITS = ("s", "V", "um")
 _HEADER_UNIT = re.compile(r"^\s*(?P<name>[^\[\(]*?)\s*[\[\(](?P<unit>[^\]\)]*)[\]\)]\s*$")
 
@@ -102,8 +105,7 @@ def parse_list(text: str | tuple | list | None, what: str) -> tuple[str, str, st
 def _scale(role: str, unit: str) -> float:
     table = _UNIT_TABLES[role]
     if unit not in table:
-        label = {"t": "time", "u": "voltage", "x": "displacement"}[role]
-        raise ValueError(f"unknown {label} unit {unit!r}; use one of {', '.join(table)}")
+        raise ValueError(f"unknown {_LABELS[role]} unit {unit!r}; use one of {', '.join(table)}")
     return table[unit]
 
 
@@ -181,28 +183,9 @@ def _read_npz(path: Path, columns, units) -> Record:
     return Record(rec.t, rec.u, rec.x, str(path), tuple(cols), units)
 
 
-def _is_number(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
-
-
 def _read_csv(path: Path, columns, units) -> Record:
-    rows: list[list[str]] = []
-    lines: list[int] = []
-    header: list[str] | None = None
-    with path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.reader(fh), start=1):
-            if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
-                continue
-            cells = [c.strip() for c in row]
-            if header is None and not rows and not all(_is_number(c) or c == "" for c in cells):
-                header = cells
-                continue
-            rows.append(cells)
-            lines.append(lineno)
+    table = read_table(path)
+    header, rows, lines = table.header, table.rows, table.lines
     if not rows:
         raise ValueError(f"{path.name}: no data rows")
     names: list[str] = []
@@ -286,15 +269,26 @@ def validate(
     """
     if rec.n < min_points:
         raise ValueError(f"too few points: {rec.n} samples, at least {min_points} needed")
-    for role, a in zip(ROLES, (rec.t, rec.u, rec.x), strict=True):
+    _check_finite(rec)
+    _check_sampling(rec, jitter, gap_factor)
+    _check_excitation(rec, min_voltage_span, need_reversal)
+    return rec
+
+
+def _check_finite(rec: Record) -> None:
+    """Refuse NaN or infinite samples, naming the column and the first bad row."""
+    for j, (role, a) in enumerate(zip(ROLES, (rec.t, rec.u, rec.x), strict=True)):
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
-            label = {"t": "time", "u": "voltage", "x": "displacement"}[role]
+            more = f" and {bad.size - 1} more rows" if bad.size > 1 else ""
             raise ValueError(
-                f"{label} column {rec.columns[ROLES.index(role)]!r} is NaN or infinite at "
-                f"{rec.where(int(bad[0]))}" + (f" and {bad.size - 1} more rows" if bad.size > 1
-                                               else "")
+                f"{_LABELS[role]} column {rec.columns[j]!r} is NaN or infinite at "
+                f"{rec.where(int(bad[0]))}{more}"
             )
+
+
+def _check_sampling(rec: Record, jitter: float, gap_factor: float) -> None:
+    """Refuse time going backwards, gaps and uneven sampling (see :func:`validate`)."""
     dt = np.diff(rec.t)
     back = np.flatnonzero(dt <= 0.0)
     if back.size:
@@ -318,22 +312,26 @@ def validate(
             f"uneven sampling at {rec.where(i)}: step {dt[i - 1]:.6g} s differs from the median "
             f"step {med:.6g} s by more than {100 * jitter:g} % (resample the record first)"
         )
+
+
+def _check_excitation(rec: Record, min_voltage_span: float | None, need_reversal: bool) -> None:
+    """Refuse a voltage that moves too little or never reverses (see :func:`validate`)."""
     span = float(np.ptp(rec.u))
     if min_voltage_span is not None and span < min_voltage_span:
         raise ValueError(
             f"voltage span {span:.4g} V (rows 0-{rec.n - 1}) is too small to excite the "
             f"hysteresis; at least {min_voltage_span:g} V needed"
         )
-    if need_reversal:
-        i_max = int(np.argmax(rec.u))
-        tol = 0.1 * span
-        if not (np.any(rec.u[:i_max] < rec.u[i_max] - tol) and
-                np.any(rec.u[i_max:] < rec.u[i_max] - tol)):
-            i_min = int(np.argmin(rec.u))
-            if not (np.any(rec.u[:i_min] > rec.u[i_min] + tol) and
-                    np.any(rec.u[i_min:] > rec.u[i_min] + tol)):
-                raise ValueError(
-                    "the voltage never reverses (it only rises or only falls): no hysteresis "
-                    "loop to fit"
-                )
-    return rec
+    if need_reversal and not _turns(rec.u, 0.1 * span):
+        raise ValueError(
+            "the voltage never reverses (it only rises or only falls): no hysteresis loop to fit"
+        )
+
+
+def _turns(u: np.ndarray, tol: float) -> bool:
+    """Whether ``u`` comes to its maximum and leaves it, or its minimum, by more than ``tol``."""
+    i = int(np.argmax(u))
+    if np.any(u[:i] < u[i] - tol) and np.any(u[i:] < u[i] - tol):
+        return True
+    i = int(np.argmin(u))
+    return bool(np.any(u[:i] > u[i] + tol) and np.any(u[i:] > u[i] + tol))

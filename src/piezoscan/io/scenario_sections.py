@@ -7,7 +7,6 @@ dataclass, whose own checks are passed on prefixed with the section.
 
 from __future__ import annotations
 
-import csv
 import importlib
 from dataclasses import replace
 from pathlib import Path
@@ -21,6 +20,7 @@ from ..hysteresis import BoucWenParams
 from ..references import ReferenceSpec
 from ..stage import AmplifierParams, SensorParams, StageParams
 from ..units import NM_PER_M, PER_M, UM_PER_M
+from .csv_table import read_matrix
 from .scenario_schema import _REFERENCE_USES, SCHEMA, STAGE_FORMS, _build, _Context
 
 
@@ -196,7 +196,7 @@ def _read_reference_file(
         if suffix == ".npy":
             arr = np.load(path, allow_pickle=False)
         elif suffix in (".csv", ".txt"):
-            arr = _read_csv(path)
+            arr = read_matrix(path)
         else:
             raise ValueError(f"unknown file type {suffix!r}; allowed: .csv, .txt, .npy")
     except (OSError, ValueError, UnicodeDecodeError) as exc:
@@ -224,29 +224,3 @@ def _read_reference_file(
     if times is not None and (times[0] < 0.0 or np.any(np.diff(times) <= 0.0)):
         raise ctx.error(f"{head}: the time column must start at >= 0 s and increase", key)
     return times, values
-
-
-def _read_csv(path: Path) -> np.ndarray:
-    """Numeric rows of a CSV file; one header line and ``#`` comment lines are skipped."""
-    rows: list[list[float]] = []
-    header_seen = False
-    with path.open(newline="") as fh:
-        for i, row in enumerate(csv.reader(fh)):
-            cells = [c.strip() for c in row]
-            if not any(cells) or cells[0].startswith("#"):
-                continue
-            try:
-                rows.append([float(c) for c in cells])
-            except ValueError:
-                if rows or header_seen:
-                    raise ValueError(
-                        f"line {i + 1} is not numbers: {','.join(cells)}"
-                    ) from None
-                header_seen = True
-    if not rows:
-        raise ValueError("no numeric rows")
-    if len({len(r) for r in rows}) != 1:
-        raise ValueError("rows have different numbers of columns")
-    return np.array(rows)
-
-
