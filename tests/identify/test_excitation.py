@@ -62,3 +62,11 @@ def test_excitation_outside_amplifier_limits_is_refused():
         generate("chirp", 4e3)
     with pytest.raises(ValueError, match="option 'levels' does not apply to a sine"):
         generate("sine", levels=3)
+
+
+def test_every_kind_has_a_waveform_within_the_amplifier_limits():
+    from piezoscan.identify.excitation_kinds import KINDS
+
+    for kind in KINDS:
+        t, u = generate(kind, 20e3)
+        assert t.shape == u.shape and 0.0 <= u.min() and u.max() <= 150.0, kind

@@ -89,10 +89,23 @@ def generate(
     ValueError
         For an unknown kind, a bad option, or a signal leaving the amplifier limits.
     """
+    opts = _options(kind, amplitude=amplitude, offset=offset, duration=duration,
+                    frequency=frequency, f_low=f_low, f_high=f_high, delay=delay, levels=levels)
+    a = check_range("amplitude", opts["amplitude"], 0.0, low_open=True)
+    off = check_range("offset", opts["offset"])
+    t = _time(rate_hz, opts["duration"])
+    u = _WAVEFORMS[kind](t, rate_hz, a, off, opts)
+    check_limits(u, amplifier)
+    return t, u
+
+
+def _options(kind: str, **given: float | None) -> dict:
+    """The settings of ``kind``: :data:`DEFAULTS` with the ``given`` ones that are not None.
+
+    Raises ``ValueError`` for an unknown kind or a given option the kind does not use.
+    """
     if kind not in DEFAULTS:
         raise ValueError(f"unknown excitation {kind!r}; use one of {', '.join(KINDS)}")
-    given = dict(amplitude=amplitude, offset=offset, duration=duration, frequency=frequency,
-                 f_low=f_low, f_high=f_high, delay=delay, levels=levels)
     opts = dict(DEFAULTS[kind])
     for k, v in given.items():
         if v is None:
@@ -100,34 +113,56 @@ def generate(
         if k not in opts:
             raise ValueError(f"option {k!r} does not apply to a {kind} excitation")
         opts[k] = v
-    a = check_range("amplitude", opts["amplitude"], 0.0, low_open=True)
-    off = check_range("offset", opts["offset"])
-    t = _time(rate_hz, opts["duration"])
-    if kind == "sine":
-        f = check_positive("frequency", opts["frequency"])
-        u = off - a * np.cos(2 * np.pi * f * t)
-    elif kind == "square":
-        f = check_positive("frequency", opts["frequency"])
-        u = np.where(np.mod(t * f, 1.0) < 0.5, off + a, off - a)
-    elif kind == "chirp":
-        _check_band(rate_hz, opts["f_low"], opts["f_high"])
-        u = off + a * signal.chirp(t, opts["f_low"], t[-1], opts["f_high"], method="linear",
-                                   phi=-90.0)
-    elif kind == "multisine":
-        _check_band(rate_hz, opts["f_low"], opts["f_high"])
-        u = off + a * _multisine(t, rate_hz, opts["f_low"], opts["f_high"])
-    elif kind == "step":
-        d = check_range("delay", opts["delay"], 0.0)
-        if d >= t[-1]:
-            raise ValueError(f"delay = {d:g} s must be shorter than the duration")
-        u = np.where(t >= d - 0.5 / rate_hz, off + a, off)
-    else:
-        m = check_int_range("levels", opts["levels"], 1, 1000)
-        steps = np.concatenate([np.arange(m + 1), np.arange(m - 1, -1, -1)])
-        idx = np.minimum((t / t[-1] * steps.shape[0]).astype(int), steps.shape[0] - 1)
-        u = off - a + 2 * a * steps[idx] / m
-    check_limits(u, amplifier)
-    return t, u
+    return opts
+
+
+# Each waveform: (t, rate_hz, amplitude, offset, settings) -> u, V.
+def _sine(t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict) -> np.ndarray:
+    """``offset - amplitude cos(2 pi f t)``: starts at rest at the bottom of the swing."""
+    f = check_positive("frequency", opts["frequency"])
+    return off - a * np.cos(2 * np.pi * f * t)
+
+
+def _square(t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict) -> np.ndarray:
+    """High for the first half of each period."""
+    f = check_positive("frequency", opts["frequency"])
+    return np.where(np.mod(t * f, 1.0) < 0.5, off + a, off - a)
+
+
+def _chirp(t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict) -> np.ndarray:
+    """Linear chirp from f_low to f_high over the record, starting at the offset."""
+    _check_band(rate_hz, opts["f_low"], opts["f_high"])
+    return off + a * signal.chirp(t, opts["f_low"], t[-1], opts["f_high"], method="linear",
+                                  phi=-90.0)
+
+
+def _multisine_wave(
+    t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict
+) -> np.ndarray:
+    """Schroeder-phased multisine over [f_low, f_high] (:func:`_multisine`)."""
+    _check_band(rate_hz, opts["f_low"], opts["f_high"])
+    return off + a * _multisine(t, rate_hz, opts["f_low"], opts["f_high"])
+
+
+def _step(t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict) -> np.ndarray:
+    """``offset``, then ``offset + amplitude`` from the sample nearest ``delay`` on."""
+    d = check_range("delay", opts["delay"], 0.0)
+    if d >= t[-1]:
+        raise ValueError(f"delay = {d:g} s must be shorter than the duration")
+    return np.where(t >= d - 0.5 / rate_hz, off + a, off)
+
+
+def _staircase(t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict) -> np.ndarray:
+    """``levels`` equal steps up from ``offset - amplitude`` to ``offset + amplitude`` and down."""
+    m = check_int_range("levels", opts["levels"], 1, 1000)
+    steps = np.concatenate([np.arange(m + 1), np.arange(m - 1, -1, -1)])
+    idx = np.minimum((t / t[-1] * steps.shape[0]).astype(int), steps.shape[0] - 1)
+    return off - a + 2 * a * steps[idx] / m
+
+
+_WAVEFORMS = {"sine": _sine, "square": _square, "chirp": _chirp, "multisine": _multisine_wave,
+              "step": _step, "staircase": _staircase}
+"""The waveform of each kind of :data:`KINDS`."""
 
 
 def _multisine(t: np.ndarray, rate_hz: float, f_low: float, f_high: float) -> np.ndarray:
