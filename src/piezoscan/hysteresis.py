@@ -25,10 +25,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ._jit import njit
+from .bouc_wen_forms import DELTA_FORMS
 from .validation import check_choice, check_finite, check_int_range, check_positive
-
-DELTA_FORMS = ("voltage", "rate")
-"""Asymmetry term forms: ``"voltage"`` is the printed delta*u*sgn(h), ``"rate"`` delta*u'*sgn(h)."""
 
 # Layout of the parameter vector the kernels take.
 P_KV, P_X0, P_A, P_BETA, P_GAMMA, P_N, P_DELTA, P_FORM, P_SUBSTEPS, P_MAX_DU = range(10)

@@ -1,19 +1,19 @@
-"""The command line's choice lists are the library's (they are repeated where the library's
-module is too heavy to import for ``--help``)."""
+"""The command line's choice lists are the library's own objects (taken from light modules, so
+``--help`` loads no kernels)."""
 
 from __future__ import annotations
 
 from piezoscan import hysteresis
-from piezoscan.cli import choices, scan
+from piezoscan.cli import identify, scan, simulate
 from piezoscan.control.registry import CONTROLLER_NAMES
 from piezoscan.identify import excitation, excitation_kinds
 from piezoscan.io import scenario
 from piezoscan.scan import scanner
 
 
-def test_delta_forms_and_output_formats_equal_the_library_lists():
-    assert choices.DELTA_FORMS == hysteresis.DELTA_FORMS
-    assert choices.OUTPUT_FORMATS == scenario.OUTPUT_FORMATS
+def test_delta_forms_and_output_formats_are_the_library_lists():
+    assert identify.DELTA_FORMS is hysteresis.DELTA_FORMS
+    assert simulate.OUTPUT_FORMATS is scenario.OUTPUT_FORMATS
 
 
 def test_excitation_kinds_are_the_generators_kinds():

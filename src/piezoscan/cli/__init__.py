@@ -5,7 +5,7 @@ Each command lives in a module of its own (:mod:`.reproduce`, :mod:`.simulate`, 
 only wires them and turns bad input into a one-line error with exit status 2.
 
 Building the parser is light: a command module imports the library only inside ``run()``, and
-its choices come from modules that compile nothing, so ``piezoscan --help`` imports neither
+its choices come from light modules that compile nothing, so ``piezoscan --help`` imports neither
 matplotlib, nor scipy.signal, nor numba. :mod:`.progress` is the one progress display.
 """
 

@@ -13,7 +13,7 @@ import argparse
 import hashlib
 from pathlib import Path
 
-from .choices import DELTA_FORMS
+from ..bouc_wen_forms import DELTA_FORMS
 
 KINDS = ("hysteresis", "step", "frf")
 """What ``--kind`` fits: the actuator from a loop, or the stage from a step or an FRF."""

@@ -23,9 +23,9 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..io.formats import OUTPUT_FORMATS
 from ..units import UM_PER_M
 from . import UsageError
-from .choices import OUTPUT_FORMATS
 
 if TYPE_CHECKING:
     from ..io.scenario import Scenario

@@ -14,14 +14,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..hysteresis import DELTA_FORMS
+from ..bouc_wen_forms import DELTA_FORMS
 from ..loop import SHAPER_NAMES
 from ..references import REFERENCE_KINDS
 from ..units import PER_M
 from ..validation import interval_text
-
-OUTPUT_FORMATS = ("csv", "npz", "both")
-"""Formats the simulate command writes the signals in."""
+from .formats import OUTPUT_FORMATS
 
 
 class ScenarioError(ValueError):
