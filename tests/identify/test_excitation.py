@@ -7,6 +7,7 @@ import pytest
 from scipy import signal
 
 from piezoscan.identify import generate
+from piezoscan.identify.excitation_kinds import KINDS
 from piezoscan.stage import AmplifierParams
 
 
@@ -65,8 +66,6 @@ def test_excitation_outside_amplifier_limits_is_refused():
 
 
 def test_every_kind_has_a_waveform_within_the_amplifier_limits():
-    from piezoscan.identify.excitation_kinds import KINDS
-
     for kind in KINDS:
         t, u = generate(kind, 20e3)
         assert t.shape == u.shape and 0.0 <= u.min() and u.max() <= 150.0, kind

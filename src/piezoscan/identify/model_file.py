@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -50,13 +51,16 @@ import tomli_w
 
 from ..hysteresis import DELTA_FORMS, BoucWenParams
 from ..stage import StageParams
+from ..validation import check_choice, check_finite
 
 FORMAT = "piezoscan-model"
 VERSION = 1
 ACTUATOR_UNITS = {"kv": "m/V", "x0": "m", "A": "m/V", "beta": "V^-1 m^(1-n)",
                   "gamma": "V^-1 m^(1-n)", "n": "1", "delta": "m/(V s)"}
+"""SI unit of each actuator parameter of eq (9) (delta in the printed form)."""
 _DELTA_UNIT = {"voltage": "m/(V s)", "rate": "m/V"}
 STAGE_UNITS = {"a0": "1/s^2", "a1": "1/s", "b0": "m/(V s^2)", "b1": "per unit of f"}
+"""SI unit of each coefficient of eq (41)."""
 _MODAL = ("natural_frequency_hz", "damping_ratio", "dc_gain_m_per_v")
 _SOURCE_KEYS = {"file": str, "kind": str, "columns": list, "units": list, "samples": int,
                 "sha256": str, "through_actuator": bool}
@@ -69,6 +73,16 @@ class _Reader:
 
     def fail(self, key: str, msg: str) -> ValueError:
         return ValueError(f"model file {self.name}: {key}: {msg}")
+
+    def check(self, key: str, check: Callable[..., Any], value: Any, *args: Any) -> Any:
+        """``check(key, value, *args)``, one of :mod:`piezoscan.validation`'s checks.
+
+        Its ``ValueError`` ("key = value ...") is raised in this file's form, "key: value ...".
+        """
+        try:
+            return check(key, value, *args)
+        except ValueError as exc:
+            raise self.fail(key, str(exc).removeprefix(f"{key} = ")) from None
 
     def table(self, doc: dict, key: str, allowed: tuple[str, ...], where: str) -> dict:
         if key not in doc:
@@ -87,9 +101,7 @@ class _Reader:
         v = t[key]
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.fail(f"{where}{key}", f"expected a number, got {v!r} ({type(v).__name__})")
-        if not math.isfinite(v):
-            raise self.fail(f"{where}{key}", f"must be finite, got {v!r}")
-        return float(v)
+        return self.check(f"{where}{key}", check_finite, v)
 
     def typed(self, t: dict, key: str, kind: type, where: str, default: Any = None) -> Any:
         if key not in t:
@@ -169,8 +181,7 @@ def parse_model(doc: dict, name: str = "<model>") -> tuple[BoucWenParams, StageP
     a = r.table(doc, "actuator",
                 (*ACTUATOR_UNITS, "delta_form", "substeps", "max_substep_v", "units"), "")
     form = r.typed(a, "delta_form", str, "actuator.", default="voltage")
-    if form not in DELTA_FORMS:
-        raise r.fail("actuator.delta_form", f"{form!r} is not one of {', '.join(DELTA_FORMS)}")
+    r.check("actuator.delta_form", check_choice, form, DELTA_FORMS)
     r.units(a, {**ACTUATOR_UNITS, "delta": _DELTA_UNIT[form]}, "actuator.")
     akw = {k: r.number(a, k, "actuator.") for k in ACTUATOR_UNITS}
     akw["delta_form"] = form

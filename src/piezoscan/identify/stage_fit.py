@@ -32,11 +32,12 @@ from scipy.optimize import least_squares
 from ..hysteresis import BoucWenParams, actuator_displacement, simulate_hysteresis
 from ..stage import StageParams, modal_coefficients
 from .data import Record, validate
+from .model_file import STAGE_UNITS as EQ41_UNITS
 
 STAGE_NAMES = ("wn", "zeta", "gain")
 """Modal parameters, in the order of the matrices of a :class:`StageFit`."""
-STAGE_UNITS = {"wn": "rad/s", "zeta": "1", "gain": "m/V", "a0": "1/s^2", "a1": "1/s",
-               "b0": "m/(V s^2)", "b1": "per unit of f"}
+STAGE_UNITS = {"wn": "rad/s", "zeta": "1", "gain": "m/V", **EQ41_UNITS}
+"""SI unit of the modal parameters and of the coefficients of eq (41) (the model file's)."""
 
 
 @dataclass
