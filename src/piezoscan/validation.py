@@ -18,7 +18,7 @@ def check_finite(name: str, value: float) -> float:
     name : str
         Parameter name used in the message.
     value : float
-        Value to check.
+        Value to check: anything ``float()`` converts (else "is not a number").
 
     Returns
     -------
@@ -50,7 +50,7 @@ def check_range(
     name : str
         Parameter name used in the message.
     value : float
-        Value to check.
+        Value to check, first as :func:`check_finite` does.
     low, high : float
         Interval bounds (infinite bounds are allowed).
     low_open, high_open : bool
