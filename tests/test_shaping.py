@@ -5,8 +5,13 @@ formula and the paper's fragment, binomial and Singhose EI amplitudes, and a tim
 simulation (scipy.signal.lsim) of the paper's plant, eq (41) of MATH.md.
 """
 
+import importlib
 import math
+import os
 import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,10 +21,12 @@ from piezoscan import shaping
 from piezoscan.shaping import (
     SHAPERS,
     InputShaper,
+    damped_period,
     design,
     digitize,
     ei,
     fir_step,
+    mean_delay_samples,
     residual_vibration,
     residual_vibration_curve,
     taps_residual_vibration,
@@ -28,6 +35,7 @@ from piezoscan.shaping import (
     zvd,
     zvdd,
 )
+from piezoscan.stage import StageParams
 
 # The paper's plant, MATH.md eq (41): X'' + 721.2 X' + 6.423e7 X = ...
 C_PLANT = 721.2
@@ -469,3 +477,50 @@ def test_bad_inputs_raise_value_error_naming_the_parameter(call, param):
 def test_module_exports_public_api():
     for name in shaping.__all__:
         assert hasattr(shaping, name)
+
+
+# --------------------------------------------------------------------------------------------
+# the package: one damped period, the mean delay, light designs
+# --------------------------------------------------------------------------------------------
+
+
+def test_damped_period_is_math_md_td_and_the_stage_period_and_the_zvd_delay():
+    _, td = _k_and_td(WN, ZETA)
+    assert damped_period(F_N, ZETA) == pytest.approx(td, rel=1e-14)
+    stage = StageParams()
+    f, z = stage.natural_frequency_hz, stage.zeta
+    assert stage.damped_period == damped_period(f, z)  # one formula, bit for bit
+    assert zvd(f, z)[1][-1] == stage.damped_period
+    with pytest.raises(ValueError, match=re.escape("damping = 1.0 is outside [0, 1)")):
+        damped_period(F_N, 1.0)
+
+
+def test_mean_delay_samples_is_the_first_moment_of_the_taps():
+    a, t = zvd(F_N, ZETA)
+    taps = digitize(a, t, FS, "split")
+    assert abs(mean_delay_samples(taps) - np.dot(a, t) * FS) < 1e-12
+    assert mean_delay_samples([0.0, 0.0, 2.0]) == 2.0
+    assert mean_delay_samples([1.0, 3.0]) == 0.75
+    for bad in ([], [[1.0]], [1.0, -1.0]):
+        with pytest.raises(ValueError, match="taps"):
+            mean_delay_samples(bad)
+
+
+def test_package_names_are_the_modules_objects_and_designs_import_light():
+    for name in shaping.__all__:
+        obj = getattr(shaping, name)
+        assert not isinstance(obj, type(shaping)), name  # a function, not a same-named module
+    assert shaping.digitize is importlib.import_module("piezoscan.shaping.digitizing").digitize
+    probe = (
+        "import sys, piezoscan.shaping.designs, piezoscan.shaping.residual, "
+        "piezoscan.shaping.digitizing\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'matplotlib')"
+        " or m.startswith('scipy.signal')))"
+    )
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    done = subprocess.run(
+        [sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True,
+        timeout=120,
+    )
+    assert done.stdout.strip() == "[]"

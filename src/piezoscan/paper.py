@@ -315,7 +315,7 @@ def shaper_report(setup: PaperSetup) -> dict:
         "type": "zvd",
         "taps": int(taps.shape[0]),
         "duration_ms": 1e3 * (taps.shape[0] - 1) / fs,
-        "mean_delay_ms": 1e3 * float(np.sum(taps * np.arange(taps.shape[0]))) / fs,
+        "mean_delay_ms": 1e3 * shaping.mean_delay_samples(taps) / fs,
         "residual_vibration_pct_digitized": 100.0 * shaping.taps_residual_vibration(
             taps, fs, st.natural_frequency_hz, st.zeta),
         "residual_vibration_pct_designed_for_zeta_0025": 100.0 * shaping.residual_vibration(

@@ -123,8 +123,10 @@ class StageParams:
 
     @property
     def damped_period(self) -> float:
-        """Damped period of the free vibration, s."""
-        return 2.0 * math.pi / (self.wn * math.sqrt(1.0 - self.zeta**2))
+        """Damped period of the free vibration, s (:func:`piezoscan.shaping.damped_period`)."""
+        from .shaping.designs import damped_period  # the one formula, shared with the shapers
+
+        return damped_period(self.natural_frequency_hz, self.zeta)
 
     @property
     def dc_gain(self) -> float:

@@ -36,6 +36,7 @@ import numpy as np
 from ..control import PAPER_GAINS, FeedforwardParams
 from ..control.registry import CONTROLLER_NAMES
 from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
+from ..shaping import mean_delay_samples
 from ..units import M_PER_UM
 from ..validation import check_choice, check_int_range, check_range, check_sample_count
 from .imaging import HeightMap, ImageAccumulator, grating
@@ -107,7 +108,7 @@ def reference_delay(config: LoopConfig) -> float:
     """
     taps = config.shaper_taps()
     dt = config.sample_time
-    shaper = float(np.sum(np.arange(taps.shape[0]) * taps) / np.sum(taps)) * dt
+    shaper = mean_delay_samples(taps) * dt
     ref = config.rmrac.reference
     return shaper + ref.a1 / ref.a0 + 0.5 * dt
 

@@ -1,0 +1,80 @@
+"""Input checks of the shaping modules: one-line ``ValueError`` messages naming the parameter.
+
+The messages are the shaping package's own (``"... is outside [0, 1)"``, ``"... is not a real
+number"``); the package-wide helpers of :mod:`piezoscan.validation` word them differently.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["as_real", "check_damping", "check_frequency", "check_impulses", "check_taps"]
+
+
+def as_real(name: str, value: object) -> float:
+    """Return ``value`` as a float, or raise ``ValueError`` naming ``name`` if it is not one."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} is not a real number") from None
+
+
+def check_frequency(name: str, value: object) -> float:
+    """Return ``value`` if it is a finite real > 0 (a frequency or sample rate in Hz)."""
+    v = as_real(name, value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name} = {v!r} is outside (0, inf): it must be finite and > 0")
+    return v
+
+
+def check_damping(name: str, value: object) -> float:
+    """Return ``value`` if it is a damping ratio in [0, 1)."""
+    v = as_real(name, value)
+    if not (math.isfinite(v) and 0.0 <= v < 1.0):
+        raise ValueError(f"{name} = {v!r} is outside [0, 1)")
+    return v
+
+
+def check_impulses(amplitudes: object, times_s: object) -> tuple[np.ndarray, np.ndarray]:
+    """Return an impulse sequence as two float64 arrays, checked.
+
+    Parameters
+    ----------
+    amplitudes : array_like
+        Impulse amplitudes: 1-D, non-empty, finite.
+    times_s : array_like
+        Impulse times in s: finite, the same shape as ``amplitudes``.
+
+    Returns
+    -------
+    amplitudes, times_s : numpy.ndarray
+        float64 arrays.
+
+    Raises
+    ------
+    ValueError
+        Naming ``amplitudes`` or ``times_s``.
+    """
+    a = np.asarray(amplitudes, dtype=np.float64)
+    t = np.asarray(times_s, dtype=np.float64)
+    if a.ndim != 1 or a.size == 0:
+        raise ValueError(f"amplitudes must be a non-empty 1-D array, got shape {a.shape}")
+    if t.shape != a.shape:
+        raise ValueError(
+            f"times_s must have the same shape as amplitudes {a.shape}, got shape {t.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise ValueError("amplitudes must all be finite")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("times_s must all be finite")
+    return a, t
+
+
+def check_taps(taps: object) -> np.ndarray:
+    """Return FIR taps as a float64 array, or raise ``ValueError`` unless non-empty and 1-D."""
+    arr = np.asarray(taps, dtype=np.float64)
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"taps must be a non-empty 1-D array, got shape {arr.shape}")
+    return arr
