@@ -1,8 +1,10 @@
 """Identification: from a user's measurements to a model piezoscan simulates and controls.
 
-- :mod:`.data` reads CSV/NPZ records with named columns and units and validates them;
+- :mod:`.data` reads CSV/NPZ records with named columns and units and validates them (CSV
+  through :mod:`piezoscan.io.csv_table`, the package's one CSV reader);
 - :mod:`.excitation` makes the signals to play on the rig;
-- :mod:`.hysteresis_fit` fits the asymmetric Bouc-Wen actuator (eq. 9);
+- :mod:`.hysteresis_fit` fits the asymmetric Bouc-Wen actuator (eq. 9), on the least-squares
+  problem of :mod:`.hysteresis_problem` (scaled variables, residual, Jacobian, bounds);
 - :mod:`.stage_fit` fits the stage axis (eq. 41) from a step or an FRF;
 - :mod:`.model_file` reads and writes the TOML model file;
 - :mod:`.simulated` runs the identification on piezoscan's simulated rig.
