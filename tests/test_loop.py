@@ -10,61 +10,18 @@ import math
 
 import numpy as np
 import pytest
+from loop_cases import CASES, FS, N, _x_d  # noqa: E402
 
-from piezoscan.control import PAPER_GAINS, FeedforwardParams, RMRACParams
-from piezoscan.hysteresis import BoucWenParams
 from piezoscan.loop import (
     SIGNALS,
-    ControllerChain,
     LoopConfig,
     open_loop_gain,
     shaper_for,
     simulate,
 )
 from piezoscan.object_loop import ObjectLoop
-from piezoscan.references import sine, square, time_vector
+from piezoscan.references import time_vector
 from piezoscan.stage import AmplifierParams, SensorParams, StageAxis
-
-FS = 50e3
-N = 1500  # 30 ms
-
-
-def _x_d(kind: str = "sine") -> np.ndarray:
-    t = time_vector(N / FS, FS)
-    if kind == "square":
-        return square(t, 50.0, 1e-6, 9e-6)
-    return sine(t, 60.0, 0.5e-6, 10e-6)
-
-
-CASES = {
-    "rmrac": LoopConfig(sensor=SensorParams(noise_rms=5e-9, seed=3)),
-    "rmrac_saturating_mismatched": LoopConfig(
-        sensor=SensorParams(noise_rms=5e-9, bandwidth_hz=20e3, delay_samples=1, seed=4),
-        amplifier=AmplifierParams(u_max=25.0),
-        observer=BoucWenParams().scaled(A=1.05, kv=0.98),
-        actuator=BoucWenParams(x0=1e-7),
-        rmrac=RMRACParams(initial_gains=PAPER_GAINS, boundary_layer=2e-6),
-    ),
-    "pid": LoopConfig(controller="pid", sensor=SensorParams(noise_rms=5e-9, seed=5)),
-    "pid_square_rate_form": LoopConfig(
-        controller="pid",
-        sensor=SensorParams(noise_rms=2e-9, seed=6),
-        shaper="none",
-        actuator=BoucWenParams(delta_form="rate"),
-        shaper_method="round",
-    ),
-    "open": LoopConfig(
-        controller="open",
-        sensor=SensorParams(noise_rms=5e-9, seed=7),
-        feedforward=FeedforwardParams(gain=open_loop_gain(LoopConfig())),
-    ),
-    "open_no_linearizer": LoopConfig(
-        controller="open",
-        sensor=SensorParams(noise_rms=5e-9, seed=8),
-        linearize=False,
-        shaper="zv",
-    ),
-}
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -84,21 +41,6 @@ def test_simulate_equals_block_objects_stepped_in_python(case):
         assert np.ptp(res.phi0) > 0.0
     else:
         assert not res.phi0.any() and not res.e_hat.any()
-
-
-def test_controller_chain_equals_controller_side_of_simulate():
-    for case in ("rmrac_saturating_mismatched", "pid"):
-        cfg = CASES[case]
-        x_d = _x_d()
-        res = simulate(cfg, x_d)
-        chain = ControllerChain(cfg)
-        for k in range(N):
-            u_a = chain.step(x_d[k], res.y[k])
-            r, xm, u, u_a2, sat = chain.last
-            assert u_a == u_a2 == res.u_a[k]
-            assert (r, xm, u, float(sat)) == (res.r[k], res.x_m[k], res.u[k], res.saturated[k])
-        chain.reset()
-        assert chain.step(x_d[0], res.y[0]) == res.u_a[0]
 
 
 def test_shaper_for_is_the_config_shaper():
@@ -186,7 +128,6 @@ def test_pid_integral_tracks_amplifier_saturation_after_the_linearizer():
     # output stays near the applied voltage (as a controller output, u_a + h_hat / kv); with
     # tracking disabled (Tt huge) the integral winds up to the PID's own 150 V limit.
     from piezoscan.control import PIDParams
-    from piezoscan.references import time_vector
 
     t = time_vector(0.06, 50e3)
     x_d = np.where(t < 0.04, 20e-6, 5e-6)
@@ -210,13 +151,3 @@ def test_pid_integral_tracks_amplifier_saturation_after_the_linearizer():
         return np.max(np.abs(r.x - r.x_m)[after])
     assert worst(with_tracking) < 0.6 * worst(runs["none"])
 
-
-def test_per_sample_kernels_take_the_fields_of_the_records_in_their_order():
-    import inspect
-
-    from piezoscan.loop import ControllerArrays, PlantArrays, chain_step, plant_step
-
-    chain = tuple(inspect.signature(chain_step.py_func).parameters)
-    plant = tuple(inspect.signature(plant_step.py_func).parameters)
-    assert chain == (*ControllerArrays._fields, "x_d", "y", "dt")
-    assert plant == (*PlantArrays._fields[:5], "u_a", "f", "dt")

@@ -11,9 +11,10 @@ The signal path is the architecture. Each sample k, in this order::
     h   = actuator(u_a)                               asymmetric Bouc-Wen
     X   <- stage(u_a + h / kv, f)                     eq (41), exact ZOH
 
-The first five lines are the controller side (:func:`controller_chain_step`, the same kernel a
-real-time loop calls through :class:`ControllerChain`); the last two the plant
-(:func:`plant_step`). :func:`run_kernel` runs a whole record without leaving compiled code.
+The first five lines are the controller side (:func:`piezoscan.chain.chain_step`, the same
+kernel a real-time loop calls through :class:`~piezoscan.chain.ControllerChain`); the last two
+the plant (:func:`plant_step`). :func:`run_kernel` runs a whole record without leaving
+compiled code.
 """
 
 from __future__ import annotations
@@ -26,19 +27,19 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import njit
+from .chain import ControllerArrays, ControllerChain, chain_step
 from .control.base import Controller
-from .control.dispatch import CONTROLLER_CLASSES, controller_step, report_saturation
+from .control.dispatch import CONTROLLER_CLASSES
 from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams
 from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
-from .hysteresis import BoucWenParams, actuator_drive, bouc_wen_step, linearize
-from .shaping import SHAPERS, InputShaper, design, digitize, fir_step
+from .hysteresis import BoucWenParams, actuator_drive
+from .shaping import SHAPERS, InputShaper, design, digitize
 from .stage import (
     AmplifierParams,
     SensorParams,
     StageParams,
-    amplifier_step,
     check_sample_rate,
     second_order_step,
     sensor_step,
@@ -158,41 +159,6 @@ class LoopConfig:
         return FeedforwardParams(gain=open_loop_gain(self))
 
 
-class ControllerArrays(NamedTuple):
-    """Parameter and state arrays of the controller side: what :func:`controller_chain_step` reads.
-
-    One record per axis, its fields named per block (numba passes it as a typed named tuple;
-    the arrays are shared with the block objects, so states update in place).
-    """
-
-    taps: np.ndarray
-    """Shaper FIR taps at the control rate."""
-    shaper_buf: np.ndarray
-    """Shaper delay line (state, one slot per tap)."""
-    r_scale: float
-    """Command scale, m per V: r = shaper(x_d) / r_scale (eq. 42's input in volts)."""
-    Adm: np.ndarray
-    """Reference model eq. (42), ZOH state matrix (2 x 2)."""
-    Bdm: np.ndarray
-    """Reference model input matrix (2 x 2, columns r and a zero disturbance)."""
-    s_ref: np.ndarray
-    """Reference model state (x_m, x_m'), m and m/s."""
-    mode: int
-    """Controller code (:data:`piezoscan.control.registry.MODES`)."""
-    cp: np.ndarray
-    """Controller parameters (its ``param_array``)."""
-    cs: np.ndarray
-    """Controller state (its ``state``: gains, filters, integrators)."""
-    lin_on: bool
-    """Feedforward hysteresis linearisation on (eq. 8)."""
-    p_obs: np.ndarray
-    """Observer parameters (Bouc-Wen, eq. 9)."""
-    s_obs: np.ndarray
-    """Observer state (h_hat, z)."""
-    amp_p: np.ndarray
-    """Amplifier limits and DAC."""
-
-
 class PlantArrays(NamedTuple):
     """Parameter and state arrays of the plant side of one axis (actuator, stage, sensor)."""
 
@@ -222,46 +188,8 @@ def plant_arrays(config: LoopConfig) -> PlantArrays:
     )
 
 
-# The per-sample kernels take the fields of the records (named as in the records, in their
-# order) and the loop kernels unpack each record once, before their loop: numba counts a
-# reference each time an array is taken out of a tuple, and doing that inside the loop made
-# the whole loop 30 % slower (measured with benchmarks/bench_loop.py).
-
-
-@njit(cache=True, inline="always")
-def chain_step(
-    taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
-    x_d, y, dt,
-):
-    """Controller side of one sample on the fields of :class:`ControllerArrays`.
-
-    Returns (r, xm, u, u_a, saturated). Shaper, reference model (eq. 42), controller,
-    linearizer (eq. 8), amplifier, observer (eq. 7), in that order; states update in place.
-    """
-    r = fir_step(taps, shaper_buf, x_d) / r_scale
-    xm = s_ref[0]
-    u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt)
-    second_order_step(Adm, Bdm, s_ref, r, 0.0)
-    u_ff = linearize(p_obs, s_obs, u) if lin_on else u
-    u_a, saturated = amplifier_step(amp_p, u_ff)
-    if lin_on:
-        bouc_wen_step(p_obs, s_obs, u_a, dt)
-    # The applied voltage as a controller output: undo the linearizer's offset.
-    report_saturation(mode, cp, cs, saturated, u_a + (u - u_ff), dt)
-    return r, xm, u, u_a, saturated
-
-
-@njit(cache=True)
-def controller_chain_step(c, x_d, y, dt):
-    """Controller side of one sample: x_d, y -> (r, xm, u, u_a, saturated).
-
-    ``c`` is the axis's :class:`ControllerArrays` (its states update in place); see
-    :func:`chain_step`.
-    """
-    return chain_step(
-        c.taps, c.shaper_buf, c.r_scale, c.Adm, c.Bdm, c.s_ref, c.mode, c.cp, c.cs, c.lin_on,
-        c.p_obs, c.s_obs, c.amp_p, x_d, y, dt,
-    )
+# The loop kernels unpack the records once, before their loop, and call the per-sample
+# kernels on their fields (see chain_step).
 
 
 @njit(cache=True, inline="always")
@@ -384,63 +312,6 @@ class LoopResult:
         return path
 
 
-class ControllerChain:
-    """The controller side of the loop for a real-time loop: ``u_a = chain.step(x_d, y)``.
-
-    Shaper, reference model, controller, linearizer and amplifier limits/DAC in one compiled
-    call per sample (the same kernel the simulation loop runs).
-
-    Parameters
-    ----------
-    config : LoopConfig
-        Configuration (the plant fields are not used, except to design the shaper when
-        ``shaper_model`` is None).
-
-    Attributes
-    ----------
-    controller : Controller
-        The feedback law's object (its arrays are ``arrays.cp`` and ``arrays.cs``).
-    arrays : ControllerArrays
-        Every parameter and state array of the chain, the kernel's argument.
-    last : tuple
-        (r, x_m, u, u_a, saturated) of the last sample.
-
-    Examples
-    --------
-    >>> chain = ControllerChain(LoopConfig())
-    >>> u_a = chain.step(x_d=1e-6, y=0.0)   # volts to write to the DAC
-    """
-
-    def __init__(self, config: LoopConfig | None = None) -> None:
-        config = config or LoopConfig()
-        self.config = config
-        self.dt = config.sample_time
-        self.controller = config.make_controller()
-        taps = config.shaper_taps()
-        Adm, Bdm = config.rmrac.reference.discretize(self.dt)
-        self.arrays = ControllerArrays(
-            taps=taps, shaper_buf=np.zeros(taps.shape[0]), r_scale=float(config.rmrac.r_scale),
-            Adm=Adm, Bdm=Bdm, s_ref=np.zeros(2), mode=int(MODES[config.controller]),
-            cp=self.controller.param_array, cs=self.controller.state,
-            lin_on=bool(config.linearize), p_obs=config.observer_params.as_array(),
-            s_obs=np.zeros(2), amp_p=config.amplifier.as_array(),
-        )
-        self.last = (0.0, 0.0, 0.0, 0.0, False)
-
-    def reset(self) -> None:
-        """Every state back to rest (gains to their initial values)."""
-        self.arrays.shaper_buf[:] = 0.0
-        self.arrays.s_ref[:] = 0.0
-        self.controller.reset()
-        self.arrays.s_obs[:] = 0.0
-        self.last = (0.0, 0.0, 0.0, 0.0, False)
-
-    def step(self, x_d: float, y: float) -> float:
-        """Applied voltage (V) for desired displacement ``x_d`` and measurement ``y`` (m)."""
-        self.last = controller_chain_step(self.arrays, float(x_d), float(y), self.dt)
-        return self.last[3]
-
-
 def simulate(
     config: LoopConfig,
     x_d: np.ndarray,
@@ -521,7 +392,6 @@ __all__ = [
     "record_sample",
     "SIGNALS",
     "simulate",
-    "controller_chain_step",
     "plant_step",
     "chain_step",
     "result_from_output",

@@ -48,6 +48,23 @@ class Controller:
         self.state: np.ndarray = params.initial_state()
         """State vector of the kernels (updated in place by :meth:`step`)."""
 
+    def use_arrays(self, param_array: np.ndarray, state: np.ndarray) -> None:
+        """Keep the parameters and the state in the given arrays from now on.
+
+        The current values are copied into them; a packed chain
+        (:class:`piezoscan.chain.ControllerChain`) passes views into its vectors, so the
+        object and the chain's kernels share one memory.
+        """
+        if param_array.shape != self.param_array.shape or state.shape != self.state.shape:
+            raise ValueError(
+                f"use_arrays needs arrays of shapes {self.param_array.shape} and "
+                f"{self.state.shape}, got {param_array.shape} and {state.shape}"
+            )
+        param_array[:] = self.param_array
+        state[:] = self.state
+        self.param_array = param_array
+        self.state = state
+
     @property
     def gains(self) -> np.ndarray:
         """Adapted gains (phi0, phi1, phi2); zeros for a controller that does not adapt."""

@@ -1,0 +1,53 @@
+"""Loop configurations the loop, chain and export tests share: one per controller and its
+variants (saturating, mismatched observer, rate-form asymmetry, no shaper, no linearizer)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from piezoscan.control import PAPER_GAINS, FeedforwardParams, RMRACParams
+from piezoscan.hysteresis import BoucWenParams
+from piezoscan.loop import LoopConfig, open_loop_gain
+from piezoscan.references import sine, square, time_vector
+from piezoscan.stage import AmplifierParams, SensorParams
+
+FS = 50e3
+N = 1500  # 30 ms
+
+
+def _x_d(kind: str = "sine") -> np.ndarray:
+    t = time_vector(N / FS, FS)
+    if kind == "square":
+        return square(t, 50.0, 1e-6, 9e-6)
+    return sine(t, 60.0, 0.5e-6, 10e-6)
+
+
+CASES = {
+    "rmrac": LoopConfig(sensor=SensorParams(noise_rms=5e-9, seed=3)),
+    "rmrac_saturating_mismatched": LoopConfig(
+        sensor=SensorParams(noise_rms=5e-9, bandwidth_hz=20e3, delay_samples=1, seed=4),
+        amplifier=AmplifierParams(u_max=25.0),
+        observer=BoucWenParams().scaled(A=1.05, kv=0.98),
+        actuator=BoucWenParams(x0=1e-7),
+        rmrac=RMRACParams(initial_gains=PAPER_GAINS, boundary_layer=2e-6),
+    ),
+    "pid": LoopConfig(controller="pid", sensor=SensorParams(noise_rms=5e-9, seed=5)),
+    "pid_square_rate_form": LoopConfig(
+        controller="pid",
+        sensor=SensorParams(noise_rms=2e-9, seed=6),
+        shaper="none",
+        actuator=BoucWenParams(delta_form="rate"),
+        shaper_method="round",
+    ),
+    "open": LoopConfig(
+        controller="open",
+        sensor=SensorParams(noise_rms=5e-9, seed=7),
+        feedforward=FeedforwardParams(gain=open_loop_gain(LoopConfig())),
+    ),
+    "open_no_linearizer": LoopConfig(
+        controller="open",
+        sensor=SensorParams(noise_rms=5e-9, seed=8),
+        linearize=False,
+        shaper="zv",
+    ),
+}
