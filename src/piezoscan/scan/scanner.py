@@ -275,100 +275,120 @@ def simulate_scan(
     scan = scan or ScanParams()
     pixels = check_int_range("pixels", pixels, 2, 4096)
     chunk_lines = check_int_range("chunk_lines", chunk_lines, 1, 1_000_000)
-    cx, cy = platform.axes
-    if isinstance(pixel_delay, str):
-        check_choice("pixel_delay", pixel_delay, ("auto",))
-        delays = (reference_delay(cx), reference_delay(cy))
-    else:
-        d = check_range("pixel_delay", pixel_delay, 0.0, 1.0)
-        delays = (d, d)
+    delays = _pixel_delays(platform, pixel_delay)
     if sample is None:
         sample = grating(scan.size_um)
+    cx, cy = platform.axes
     center = scan.center((stage_center(cx), stage_center(cy)))
     fs = platform.sample_rate_hz
-    dt = 1.0 / fs
     tail = max(delays) + 2e-3
     check_sample_count("scan time (approach, settle lines, scan)",
                        scan.scan_start + scan.scan_duration + tail, "sample_rate_hz", fs)
     n = int(math.ceil((scan.scan_start + scan.scan_duration + tail) * fs))
-    t_all = np.arange(n) * dt
+    t_all = np.arange(n) * (1.0 / fs)
     xd_x, xd_y = scan.desired(t_all, center)
     moving = t_all >= scan.approach_s  # the approach starts from rest at 0 V
     check_scan_voltage(platform, xd_x[moving], xd_y[moving])
 
-    rows, cols = scan.image_shape(pixels)
-    names = scan.directions
-    acc = ImageAccumulator(len(names), rows, cols)
+    tally = _ScanTally(scan, sample, pixels, center, delays, n if keep_signals else 0)
     runner = TwoAxisRunner(platform)
     block = max(1, int(round(chunk_lines * fs / scan.rate_lines_per_s)))
     buf = (np.zeros((block, N_OUT)), np.zeros((block, N_OUT)))
-    col = SIGNAL_COLUMNS
-    ix, imeas, iua, isat = col["x"], col["y"], col["u_a"], col["saturated"]
-    emax = [0.0, 0.0]
-    esq = [0.0, 0.0]
-    n_acq = 0
-    sat = [0, 0]
-    keep = None
-    if keep_signals:
-        keep = {name: np.empty(n) for name in ("x", "y", "ym_x", "ym_y", "ua_x", "ua_y")}
     for i in range(0, n, block):
         j = min(n, i + block)
         ox, oy = runner.run(xd_x[i:j], xd_y[i:j], out=buf)
-        t = t_all[i:j]
-        x_true = ox[:, ix] - center[0]
-        y_true = oy[:, ix] - center[1]
-        xr, _ = scan.relative(t - delays[0])
-        _, yr = scan.relative(t - delays[1])
-        image, row, col = scan.pixel_index(t - delays[0], xr, yr, pixels)
-        acq = image >= 0
-        ex = x_true - xr
-        ey = y_true - yr
-        if np.any(acq):
-            height = sample.sample(x_true[acq], y_true[acq])
-            ideal = sample.sample(xr[acq], yr[acq])
-            acc.add(image[acq], row[acq], col[acq], height, ideal, ex[acq], ey[acq])
-            emax[0] = max(emax[0], float(np.max(np.abs(ex[acq]))))
-            emax[1] = max(emax[1], float(np.max(np.abs(ey[acq]))))
-            esq[0] += float(np.sum(ex[acq] ** 2))
-            esq[1] += float(np.sum(ey[acq] ** 2))
-            n_acq += int(np.count_nonzero(acq))
-        sat[0] += int(np.count_nonzero(ox[:, isat]))
-        sat[1] += int(np.count_nonzero(oy[:, isat]))
-        if keep is not None:
-            keep["x"][i:j] = ox[:, ix]
-            keep["y"][i:j] = oy[:, ix]
-            keep["ym_x"][i:j] = ox[:, imeas]
-            keep["ym_y"][i:j] = oy[:, imeas]
-            keep["ua_x"][i:j] = ox[:, iua]
-            keep["ua_y"][i:j] = oy[:, iua]
+        tally.add(i, t_all[i:j], ox, oy)
         if progress is not None:
             progress(j, n)
-    if keep is not None:
-        keep.update(t=t_all, xd_x=xd_x, xd_y=xd_y)
+    if tally.keep is not None:
+        tally.keep.update(t=t_all, xd_x=xd_x, xd_y=xd_y)
+    return tally.result(platform, n)
 
-    def split(arr: np.ndarray) -> dict[str, np.ndarray]:
-        return {name: arr[k] for k, name in enumerate(names)}
 
-    rms = tuple(math.sqrt(s / n_acq) if n_acq else math.nan for s in esq)
-    return ScanResult(
-        scan=scan,
-        platform=platform,
-        pixels=pixels,
-        center=center,
-        pixel_delay=delays,
-        images=split(acc.mean("height")),
-        ideal=split(acc.mean("ideal")),
-        error_x=split(acc.mean("ex")),
-        error_y=split(acc.mean("ey")),
-        error_rms=split(acc.rms_error()),
-        error_max=split(acc.max_error()),
-        counts=split(acc.counts()),
-        error_max_xy=(emax[0], emax[1]),
-        error_rms_xy=(rms[0], rms[1]),
-        saturated_samples=(sat[0], sat[1]),
-        n_samples=n,
-        signals=keep,
-    )
+def _pixel_delays(platform: TwoAxisConfig, pixel_delay: str | float) -> tuple[float, float]:
+    """Pixel-clock delay of each axis, s: ``"auto"`` (each axis's reference lag) or a value."""
+    if isinstance(pixel_delay, str):
+        check_choice("pixel_delay", pixel_delay, ("auto",))
+        cx, cy = platform.axes
+        return reference_delay(cx), reference_delay(cy)
+    d = check_range("pixel_delay", pixel_delay, 0.0, 1.0)
+    return d, d
+
+
+_KEPT = {"x": ("x", "x"), "y": ("y", "x"), "ym_x": ("x", "y"), "ym_y": ("y", "y"),
+         "ua_x": ("x", "u_a"), "ua_y": ("y", "u_a")}
+"""Kept signals: name -> (axis, column of the loop's output)."""
+
+
+class _ScanTally:
+    """What a scan adds up block by block: images, position errors, saturations, signals."""
+
+    def __init__(self, scan: ScanParams, sample: HeightMap, pixels: int,
+                 center: tuple[float, float], delays: tuple[float, float], keep_n: int) -> None:
+        self.scan, self.sample, self.pixels = scan, sample, pixels
+        self.center, self.delays = center, delays
+        rows, cols = scan.image_shape(pixels)
+        self.acc = ImageAccumulator(len(scan.directions), rows, cols)
+        self.emax = [0.0, 0.0]
+        self.esq = [0.0, 0.0]
+        self.n_acq = 0
+        self.sat = [0, 0]
+        self.keep = {name: np.empty(keep_n) for name in _KEPT} if keep_n else None
+
+    def add(self, i: int, t: np.ndarray, ox: np.ndarray, oy: np.ndarray) -> None:
+        """Add the block of samples ``i, i+1, ...`` at times ``t`` (outputs ``ox``, ``oy``)."""
+        scan, col = self.scan, SIGNAL_COLUMNS
+        x_true = ox[:, col["x"]] - self.center[0]
+        y_true = oy[:, col["x"]] - self.center[1]
+        xr, _ = scan.relative(t - self.delays[0])
+        _, yr = scan.relative(t - self.delays[1])
+        image, row, column = scan.pixel_index(t - self.delays[0], xr, yr, self.pixels)
+        acq = image >= 0
+        if np.any(acq):
+            ex = x_true[acq] - xr[acq]
+            ey = y_true[acq] - yr[acq]
+            height = self.sample.sample(x_true[acq], y_true[acq])
+            ideal = self.sample.sample(xr[acq], yr[acq])
+            self.acc.add(image[acq], row[acq], column[acq], height, ideal, ex, ey)
+            for axis, e in enumerate((ex, ey)):
+                self.emax[axis] = max(self.emax[axis], float(np.max(np.abs(e))))
+                self.esq[axis] += float(np.sum(e**2))
+            self.n_acq += int(np.count_nonzero(acq))
+        self.sat[0] += int(np.count_nonzero(ox[:, col["saturated"]]))
+        self.sat[1] += int(np.count_nonzero(oy[:, col["saturated"]]))
+        if self.keep is not None:
+            outs = {"x": ox, "y": oy}
+            for name, (axis, signal) in _KEPT.items():
+                self.keep[name][i:i + t.shape[0]] = outs[axis][:, col[signal]]
+
+    def result(self, platform: TwoAxisConfig, n: int) -> ScanResult:
+        """The :class:`ScanResult` of the samples added."""
+        names = self.scan.directions
+
+        def split(arr: np.ndarray) -> dict[str, np.ndarray]:
+            return {name: arr[k] for k, name in enumerate(names)}
+
+        rms = tuple(math.sqrt(s / self.n_acq) if self.n_acq else math.nan for s in self.esq)
+        acc = self.acc
+        return ScanResult(
+            scan=self.scan,
+            platform=platform,
+            pixels=self.pixels,
+            center=self.center,
+            pixel_delay=self.delays,
+            images=split(acc.mean("height")),
+            ideal=split(acc.mean("ideal")),
+            error_x=split(acc.mean("ex")),
+            error_y=split(acc.mean("ey")),
+            error_rms=split(acc.rms_error()),
+            error_max=split(acc.max_error()),
+            counts=split(acc.counts()),
+            error_max_xy=(self.emax[0], self.emax[1]),
+            error_rms_xy=(rms[0], rms[1]),
+            saturated_samples=(self.sat[0], self.sat[1]),
+            n_samples=n,
+            signals=self.keep,
+        )
 
 
 __all__ = [
