@@ -26,7 +26,7 @@ import numpy as np
 
 from ._jit import njit
 from .bouc_wen_forms import DELTA_FORMS
-from .validation import check_choice, check_finite, check_int_range, check_positive
+from .validation import SUBSTEPS, check_choice, check_finite, check_int_range, check_positive
 
 # Layout of the parameter vector the kernels take.
 P_KV, P_X0, P_A, P_BETA, P_GAMMA, P_N, P_DELTA, P_FORM, P_SUBSTEPS, P_MAX_DU = range(10)
@@ -86,7 +86,7 @@ class BoucWenParams:
         check_finite("delta", self.delta)
         check_finite("x0", self.x0)
         check_choice("delta_form", self.delta_form, DELTA_FORMS)
-        check_int_range("substeps", self.substeps, 1, 1024)
+        check_int_range("substeps", self.substeps, *SUBSTEPS)
         check_positive("max_substep_v", self.max_substep_v)
         if self.beta + self.gamma <= 0.0:
             raise ValueError(

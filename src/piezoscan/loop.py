@@ -35,7 +35,7 @@ from .control.pid import PIDParams
 from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
 from .hysteresis import BoucWenParams, actuator_drive
-from .shaping import SHAPERS, InputShaper, design, digitize
+from .shaping import DIGITIZE_METHODS, SHAPERS, InputShaper, design, digitize
 from .stage import (
     AmplifierParams,
     SensorParams,
@@ -126,7 +126,7 @@ class LoopConfig:
         check_sample_rate(self.sample_rate_hz, self.stage)
         check_choice("controller", self.controller, tuple(MODES))
         check_choice("shaper", self.shaper, SHAPER_NAMES)
-        check_choice("shaper_method", self.shaper_method, ("split", "round"))
+        check_choice("shaper_method", self.shaper_method, DIGITIZE_METHODS)
 
     @property
     def sample_time(self) -> float:

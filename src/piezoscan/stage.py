@@ -20,7 +20,15 @@ import scipy.linalg
 
 from ._jit import njit
 from .filters import lowpass_alpha
-from .validation import check_finite, check_int_range, check_ordered, check_positive, check_range
+from .shaping.designs import damped_period
+from .validation import (
+    UNDERDAMPED,
+    check_finite,
+    check_int_range,
+    check_ordered,
+    check_positive,
+    check_range,
+)
 
 
 @dataclass(frozen=True)
@@ -57,7 +65,7 @@ class StageParams:
         if self.a1 >= 2.0 * math.sqrt(self.a0):
             raise ValueError(
                 f"a1 = {self.a1:g} gives damping ratio {self.zeta:g}; the stage model must be "
-                "underdamped (damping ratio in (0, 1))"
+                f"underdamped (damping ratio in {UNDERDAMPED.text()})"
             )
 
     @classmethod
@@ -75,7 +83,7 @@ class StageParams:
     ) -> StageParams:
         """Build from natural frequency (Hz, undamped), damping ratio (0-1) and DC gain (m/V)."""
         f = check_positive("natural_frequency_hz", natural_frequency_hz)
-        z = check_range("damping_ratio", damping_ratio, 0.0, 1.0, low_open=True, high_open=True)
+        z = UNDERDAMPED.check("damping_ratio", damping_ratio)
         g = check_positive("dc_gain_m_per_v", dc_gain_m_per_v)
         return cls(**modal_coefficients(2.0 * math.pi * f, z, g), b1=disturbance_gain)
 
@@ -124,8 +132,6 @@ class StageParams:
     @property
     def damped_period(self) -> float:
         """Damped period of the free vibration, s (:func:`piezoscan.shaping.damped_period`)."""
-        from .shaping.designs import damped_period  # the one formula, shared with the shapers
-
         return damped_period(self.natural_frequency_hz, self.zeta)
 
     @property

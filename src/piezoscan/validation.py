@@ -8,6 +8,7 @@ allowed.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 
 def check_finite(name: str, value: float) -> float:
@@ -134,3 +135,31 @@ def check_sample_count(
             f"at most {MAX_SAMPLES:.0e} per record"
         )
     return int(round(n))
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A named range of a parameter, used by the dataclasses and the scenario schema alike."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+
+    def check(self, name: str, value: float) -> float:
+        """``value`` if it is finite and inside, else ``ValueError`` (:func:`check_range`)."""
+        return check_range(name, value, self.low, self.high,
+                           low_open=self.low_open, high_open=self.high_open)
+
+    def text(self) -> str:
+        """The interval as people write it, e.g. ``(0, 1)``."""
+        return interval_text(self.low, self.high, self.low_open, self.high_open)
+
+
+UNDERDAMPED = Interval(0.0, 1.0, low_open=True, high_open=True)
+"""Damping ratio of a stage mode: underdamped, (0, 1)."""
+SHAPER_DAMPING = Interval(0.0, 1.0, high_open=True)
+"""Damping ratio a shaper can be designed for, [0, 1) (an undamped mode included)."""
+SUBSTEPS = (1, 1024)
+"""Most midpoint sub-steps of the Bouc-Wen integration along one voltage jump (integers)."""
+

@@ -15,10 +15,12 @@ from pathlib import Path
 from typing import Any
 
 from ..bouc_wen_forms import DELTA_FORMS
+from ..control.registry import CONTROLLER_NAMES
 from ..loop import SHAPER_NAMES
 from ..references import REFERENCE_KINDS
+from ..shaping.digitizing import DIGITIZE_METHODS
 from ..units import PER_M
-from ..validation import interval_text
+from ..validation import SUBSTEPS, UNDERDAMPED, interval_text
 from .formats import OUTPUT_FORMATS
 
 
@@ -212,7 +214,7 @@ class _OneOf:
 _ANY = _Number()
 _POS = _Number(0.0, low_open=True)
 _NONNEG = _Number(0.0)
-_ZETA = _Number(0.0, 1.0, low_open=True, high_open=True)
+_ZETA = _Number(UNDERDAMPED.low, UNDERDAMPED.high, UNDERDAMPED.low_open, UNDERDAMPED.high_open)
 _DURATION = _Number(0.0, low_open=True)
 
 _BOUC_WEN_KEYS = {
@@ -224,7 +226,7 @@ _BOUC_WEN_KEYS = {
     "delta": _ANY,
     "x0_um": _ANY,
     "delta_form": _Choice(DELTA_FORMS),
-    "substeps": _Integer(1, 1024),
+    "substeps": _Integer(*SUBSTEPS),
     "max_substep_v": _POS,
 }
 _MISMATCH_KEYS = ("kv", "A", "beta", "gamma", "n", "delta")
@@ -295,12 +297,12 @@ SCHEMA: dict[str, Any] = {
     },
     "shaper": {
         "type": _Choice(SHAPER_NAMES),
-        "method": _Choice(("split", "round")),
+        "method": _Choice(DIGITIZE_METHODS),
         "design_frequency_hz": _POS,
         "design_damping_ratio": _ZETA,
     },
     "controller": {
-        "type": _Choice(("rmrac", "pid", "open")),
+        "type": _Choice(CONTROLLER_NAMES),
         "rmrac": {
             "q": _Numbers(_POS, 2),
             "adaptation_rates": _Numbers(_NONNEG, 3),

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from ..validation import SHAPER_DAMPING
+
 __all__ = ["as_real", "check_damping", "check_frequency", "check_impulses", "check_taps"]
 
 
@@ -30,10 +32,10 @@ def check_frequency(name: str, value: object) -> float:
 
 
 def check_damping(name: str, value: object) -> float:
-    """Return ``value`` if it is a damping ratio in [0, 1)."""
+    """Return ``value`` if it is a damping ratio a shaper can be designed for, [0, 1)."""
     v = as_real(name, value)
-    if not (math.isfinite(v) and 0.0 <= v < 1.0):
-        raise ValueError(f"{name} = {v!r} is outside [0, 1)")
+    if not (math.isfinite(v) and SHAPER_DAMPING.low <= v < SHAPER_DAMPING.high):
+        raise ValueError(f"{name} = {v!r} is outside {SHAPER_DAMPING.text()}")
     return v
 
 
