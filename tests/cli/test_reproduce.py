@@ -6,7 +6,7 @@ import json
 
 from piezoscan import cli
 from piezoscan.hysteresis import BoucWenParams
-from piezoscan.identify.model_file import save_model
+from piezoscan.io.model_file import save_model
 from piezoscan.stage import StageParams
 
 

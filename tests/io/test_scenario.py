@@ -7,9 +7,7 @@ The expected configurations are built by hand with the library's own constructor
 from __future__ import annotations
 
 import math
-import sys
 import tomllib
-import types
 
 import numpy as np
 import pytest
@@ -17,6 +15,7 @@ import pytest
 from piezoscan import references as ref
 from piezoscan.control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
 from piezoscan.hysteresis import BoucWenParams
+from piezoscan.io.model_file import save_model
 from piezoscan.io.scenario import (
     ScenarioError,
     example_path,
@@ -238,27 +237,17 @@ def test_reference_npy_one_sample_per_period_sets_the_duration_and_holds_its_end
     np.testing.assert_allclose(longer.desired(), [0.0, 1e-7, 2e-7, 3e-7, 3e-7, 3e-7])
 
 
-def test_model_file_supplies_actuator_and_stage(tmp_path, monkeypatch):
+def test_model_file_supplies_actuator_and_stage(tmp_path):
     actuator = BoucWenParams(kv=1.3e-7, A=4.2e-8)
     stage = StageParams(a0=5e7, a1=600.0, b0=12.0, b1=1.0)
-    seen = []
-
-    def load_model(path):
-        seen.append(path)
-        return actuator, stage, {"description": "fake"}
-
-    fake = types.ModuleType("piezoscan.identify.model_file")
-    fake.load_model = load_model
-    monkeypatch.setitem(sys.modules, "piezoscan.identify.model_file", fake)
-    (tmp_path / "m.toml").write_text("")
+    save_model(tmp_path / "m.toml", actuator, stage, {"description": "identified"})
     (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n'
                                      "[actuator]\nsubsteps = 32\nmax_substep_v = 0.5\n")
     sc = load_scenario(tmp_path / "s.toml")
-    assert seen == [tmp_path / "m.toml"]
     assert sc.config.stage == stage
     assert sc.config.actuator == BoucWenParams(kv=1.3e-7, A=4.2e-8, substeps=32,
                                                max_substep_v=0.5)
-    assert sc.model_metadata == {"description": "fake"}
+    assert sc.model_metadata["description"] == "identified"
 
     (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n[stage]\na0 = 1e7\n')
     with pytest.raises(ScenarioError, match=r"stage\.a0 conflicts with model\.file") as err:
@@ -266,12 +255,12 @@ def test_model_file_supplies_actuator_and_stage(tmp_path, monkeypatch):
     assert err.value.key == "stage.a0"
 
 
-def test_model_file_without_the_identify_module_is_a_clear_error(tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "piezoscan.identify.model_file", None)  # import fails
-    (tmp_path / "m.toml").write_text("")
+def test_malformed_model_file_is_one_line_naming_model_file(tmp_path):
+    (tmp_path / "m.toml").write_text("[actuator]\nkv = 1.0\n")
     (tmp_path / "s.toml").write_text(MINIMAL + '[model]\nfile = "m.toml"\n')
-    with pytest.raises(ScenarioError, match=r"model\.file: .*piezoscan\.identify\.model_file"):
+    with pytest.raises(ScenarioError, match=r'model\.file = "m\.toml": ') as err:
         load_scenario(tmp_path / "s.toml")
+    assert err.value.key == "model.file" and "\n" not in str(err.value)
 
 
 @pytest.mark.parametrize(

@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from ..hysteresis import BoucWenParams
     from ..identify.data import parse_list, read_record
-    from ..identify.model_file import load_model, save_model
+    from ..io.model_file import load_model, save_model
     from ..stage import StageParams
 
     data = Path(args.data)

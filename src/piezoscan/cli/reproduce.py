@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
 
     setup = paper.PaperSetup()
     if args.model:
-        from ..identify.model_file import load_model
+        from ..io.model_file import load_model
 
         actuator, stage, _ = load_model(Path(args.model))
         setup = paper.PaperSetup(actuator=actuator, stage=stage)

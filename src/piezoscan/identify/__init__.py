@@ -6,7 +6,8 @@
 - :mod:`.hysteresis_fit` fits the asymmetric Bouc-Wen actuator (eq. 9), on the least-squares
   problem of :mod:`.hysteresis_problem` (scaled variables, residual, Jacobian, bounds);
 - :mod:`.stage_fit` fits the stage axis (eq. 41) from a step or an FRF;
-- :mod:`.model_file` reads and writes the TOML model file;
+- :mod:`piezoscan.io.model_file` reads and writes the TOML model file (``load_model`` and
+  ``save_model`` are exported here too);
 - :mod:`.simulated` runs the identification on piezoscan's simulated rig.
 
 The figures of data against fit are in :mod:`piezoscan.plots.identify`.
@@ -24,8 +25,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "HysteresisFit": ".hysteresis_fit",
     "fit_hysteresis": ".hysteresis_fit",
     "hysteresis_record": ".hysteresis_fit",
-    "load_model": ".model_file",
-    "save_model": ".model_file",
+    "load_model": "..io.model_file",
+    "save_model": "..io.model_file",
     "IdentifiedModel": ".simulated",
     "identify_from_simulation": ".simulated",
     "rig_record": ".simulated",

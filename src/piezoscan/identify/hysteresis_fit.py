@@ -45,6 +45,7 @@ import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
 from ..hysteresis import DELTA_FORMS, BoucWenParams, actuator_displacement
+from ..io.model_file import ACTUATOR_UNITS
 from ..metrics import loop_width
 from ..validation import check_choice
 from .data import Record, validate
@@ -62,7 +63,6 @@ from .hysteresis_problem import (
     theta_of,
     with_linear,
 )
-from .model_file import ACTUATOR_UNITS
 
 PARAM_UNITS = ACTUATOR_UNITS
 """SI unit of each physical parameter (the model file's table; delta in the printed form)."""

@@ -30,9 +30,9 @@ from scipy import signal
 from scipy.optimize import least_squares
 
 from ..hysteresis import BoucWenParams, actuator_displacement, simulate_hysteresis
+from ..io.model_file import STAGE_UNITS as EQ41_UNITS
 from ..stage import StageParams, modal_coefficients
 from .data import Record, validate
-from .model_file import STAGE_UNITS as EQ41_UNITS
 
 STAGE_NAMES = ("wn", "zeta", "gain")
 """Modal parameters, in the order of the matrices of a :class:`StageFit`."""

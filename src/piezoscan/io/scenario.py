@@ -49,25 +49,25 @@ from ..metrics import window as time_window
 from ..references import REFERENCE_KINDS, ReferenceSpec, square_edges, time_vector
 from ..stage import AmplifierParams, StageParams
 from .scenario_schema import (
-    _DURATION,
-    _INTEGRATION_KEYS,
+    DURATION,
+    INTEGRATION_KEYS,
     OUTPUT_FORMATS,
     SCHEMA,
+    Context,
+    InvalidValueError,
     ScenarioError,
-    _check_table,
-    _Context,
-    _InvalidValueError,
+    check_table,
 )
 from .scenario_sections import (
-    _bouc_wen_kwargs,
-    _build,
-    _model,
-    _observer,
-    _pid,
-    _reference,
-    _rmrac,
-    _sensor,
-    _stage,
+    bouc_wen_kwargs,
+    build,
+    model_file_params,
+    observer_params,
+    pid_params,
+    reference_spec,
+    rmrac_params,
+    sensor_params,
+    stage_params,
 )
 
 __all__ = [
@@ -172,7 +172,7 @@ class Scenario:
 
     def with_duration(self, duration_s: float) -> Scenario:
         """A copy running for ``duration_s`` seconds (checked like ``run.duration_s``)."""
-        ctx = _Context(self.source, Path("."))
+        ctx = Context(self.source, Path("."))
         d = _check_duration(ctx, duration_s, self.config.sample_rate_hz)
         _check_window(ctx, self.window_s, d)
         new = replace(self, duration_s=d)
@@ -180,12 +180,12 @@ class Scenario:
         return new
 
 
-def _check_duration(ctx: _Context, duration: object, fs: float) -> float:
+def _check_duration(ctx: Context, duration: object, fs: float) -> float:
     key = "run.duration_s"
     try:
-        d = _DURATION.check(duration)
-    except _InvalidValueError as exc:
-        raise ctx.bad_value(key, duration, _DURATION, str(exc)) from None
+        d = DURATION.check(duration)
+    except InvalidValueError as exc:
+        raise ctx.bad_value(key, duration, DURATION, str(exc)) from None
     n = int(round(d * fs))
     if n < 2:
         raise ctx.error(
@@ -196,7 +196,7 @@ def _check_duration(ctx: _Context, duration: object, fs: float) -> float:
     return d
 
 
-def _check_scored(ctx: _Context, scenario: Scenario) -> None:
+def _check_scored(ctx: Context, scenario: Scenario) -> None:
     if not scenario.score_mask(scenario.time()).any():
         raise ctx.error(
             f"metrics.exclude_after_edges_s = {scenario.exclude_after_edges_s:g} leaves no "
@@ -206,7 +206,7 @@ def _check_scored(ctx: _Context, scenario: Scenario) -> None:
         )
 
 
-def _check_window(ctx: _Context, window: tuple[float, float], duration: float) -> None:
+def _check_window(ctx: Context, window: tuple[float, float], duration: float) -> None:
     start, stop = window
     if start >= duration:
         raise ctx.error(
@@ -227,15 +227,15 @@ def _check_window(ctx: _Context, window: tuple[float, float], duration: float) -
 
 
 def _plant(
-    ctx: _Context, checked: dict[str, Any], sec: dict[str, dict]
+    ctx: Context, checked: dict[str, Any], sec: dict[str, dict]
 ) -> tuple[StageParams, BoucWenParams, dict[str, Any] | None]:
     """Stage, actuator and model-file metadata: from ``model.file`` or the two tables."""
     if "file" not in sec["model"]:
-        stage = _stage(ctx, sec["stage"])
-        actuator = _build(ctx, "actuator", BoucWenParams, **_bouc_wen_kwargs(sec["actuator"]))
+        stage = stage_params(ctx, sec["stage"])
+        actuator = build(ctx, "actuator", BoucWenParams, **bouc_wen_kwargs(sec["actuator"]))
         return stage, actuator, None
     for name in ("stage", "actuator"):
-        extra = [k for k in sec[name] if not (name == "actuator" and k in _INTEGRATION_KEYS)]
+        extra = [k for k in sec[name] if not (name == "actuator" and k in INTEGRATION_KEYS)]
         if extra:
             key = f"{name}.{extra[0]}"
             raise ctx.error(
@@ -243,18 +243,18 @@ def _plant(
                 "allowed beside it: actuator.substeps, actuator.max_substep_v",
                 key,
             )
-    actuator, stage, metadata = _model(ctx, checked)
-    integration = {k: v for k, v in sec["actuator"].items() if k in _INTEGRATION_KEYS}
+    actuator, stage, metadata = model_file_params(ctx, checked)
+    integration = {k: v for k, v in sec["actuator"].items() if k in INTEGRATION_KEYS}
     if integration:
-        actuator = _build(ctx, "actuator", replace, actuator, **integration)
+        actuator = build(ctx, "actuator", replace, actuator, **integration)
     return stage, actuator, metadata
 
 
-def _shaper_model(ctx: _Context, sh: dict[str, Any], stage: StageParams) -> StageParams | None:
+def _shaper_model(ctx: Context, sh: dict[str, Any], stage: StageParams) -> StageParams | None:
     """The mode the shaper is designed for, when the scenario sets one apart from the stage."""
     if "design_frequency_hz" not in sh and "design_damping_ratio" not in sh:
         return None
-    return _build(
+    return build(
         ctx, "shaper", StageParams.from_modal,
         sh.get("design_frequency_hz", stage.natural_frequency_hz),
         sh.get("design_damping_ratio", stage.zeta),
@@ -263,25 +263,25 @@ def _shaper_model(ctx: _Context, sh: dict[str, Any], stage: StageParams) -> Stag
 
 
 def _loop_config(
-    ctx: _Context, checked: dict[str, Any], sec: dict[str, dict]
+    ctx: Context, checked: dict[str, Any], sec: dict[str, dict]
 ) -> tuple[LoopConfig, dict[str, Any] | None]:
     """The loop's configuration from the checked tables, and the model file's metadata."""
     run = sec["run"]
     stage, actuator, metadata = _plant(ctx, checked, sec)
-    amplifier = _build(ctx, "amplifier", AmplifierParams, **sec["amplifier"])
+    amplifier = build(ctx, "amplifier", AmplifierParams, **sec["amplifier"])
     sh = sec["shaper"]
     ctl = sec["controller"]
-    config = _build(
+    config = build(
         ctx, "run", LoopConfig,
         sample_rate_hz=run.get("sample_rate_hz", LoopConfig.sample_rate_hz),
         stage=stage,
         actuator=actuator,
-        observer=_observer(ctx, sec["observer"], actuator),
+        observer=observer_params(ctx, sec["observer"], actuator),
         amplifier=amplifier,
-        sensor=_sensor(ctx, sec["sensor"], run.get("seed", 0)),
+        sensor=sensor_params(ctx, sec["sensor"], run.get("seed", 0)),
         controller=ctl.get("type", "rmrac"),
-        rmrac=_rmrac(ctx, ctl.get("rmrac", {})),
-        pid=_pid(ctx, ctl.get("pid", {}), amplifier),
+        rmrac=rmrac_params(ctx, ctl.get("rmrac", {})),
+        pid=pid_params(ctx, ctl.get("pid", {}), amplifier),
         shaper=sh.get("type", "zvd"),
         shaper_model=_shaper_model(ctx, sh, stage),
         shaper_method=sh.get("method", "split"),
@@ -289,13 +289,13 @@ def _loop_config(
     )
     gain = ctl.get("open", {}).get("gain", "auto")
     if gain == "auto":
-        gain = _build(ctx, "controller.open", open_loop_gain, config)
-    config = replace(config, feedforward=_build(ctx, "controller.open", FeedforwardParams, gain))
-    _build(ctx, "shaper", config.shaper_taps)
+        gain = build(ctx, "controller.open", open_loop_gain, config)
+    config = replace(config, feedforward=build(ctx, "controller.open", FeedforwardParams, gain))
+    build(ctx, "shaper", config.shaper_taps)
     return config, metadata
 
 
-def _duration(ctx: _Context, run: dict[str, Any], reference: ReferenceSpec, fs: float) -> float:
+def _duration(ctx: Context, run: dict[str, Any], reference: ReferenceSpec, fs: float) -> float:
     """``run.duration_s``, or the length of a reference file when it is left out."""
     if "duration_s" in run:
         return _check_duration(ctx, run["duration_s"], fs)
@@ -309,7 +309,7 @@ def _duration(ctx: _Context, run: dict[str, Any], reference: ReferenceSpec, fs: 
 
 
 def _metrics_window(
-    ctx: _Context, m: dict[str, Any], reference: ReferenceSpec, duration: float
+    ctx: Context, m: dict[str, Any], reference: ReferenceSpec, duration: float
 ) -> tuple[float, float]:
     """The scoring window (start, stop), s, checked against the run and the reference."""
     window = (m.get("start_s", 0.0), m.get("stop_s", math.inf))
@@ -346,11 +346,11 @@ def parse_scenario(
     ScenarioError
         One line naming the key and what is allowed.
     """
-    ctx = _Context(source, Path(base_dir))
-    checked = _check_table(ctx, data, SCHEMA)
+    ctx = Context(source, Path(base_dir))
+    checked = check_table(ctx, data, SCHEMA)
     sec = {name: checked.get(name, {}) for name in SCHEMA}
     config, metadata = _loop_config(ctx, checked, sec)
-    reference = _reference(ctx, sec["reference"])
+    reference = reference_spec(ctx, sec["reference"])
     duration = _duration(ctx, sec["run"], reference, config.sample_rate_hz)
     m = sec["metrics"]
     out = sec["output"]

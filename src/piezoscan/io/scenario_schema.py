@@ -73,7 +73,7 @@ def _show(value: object) -> str:
     return repr(value)
 
 
-class _InvalidValueError(Exception):
+class InvalidValueError(Exception):
     """Raised by a spec with the reason; turned into a ScenarioError naming the key."""
 
 
@@ -96,14 +96,14 @@ class _Number:
 
     def check(self, value: object) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise _InvalidValueError("wrong type")
+            raise InvalidValueError("wrong type")
         v = float(value)
         if not math.isfinite(v):
-            raise _InvalidValueError("not finite")
+            raise InvalidValueError("not finite")
         bad_low = v <= self.low if self.low_open else v < self.low
         bad_high = v >= self.high if self.high_open else v > self.high
         if bad_low or bad_high:
-            raise _InvalidValueError("out of range")
+            raise InvalidValueError("out of range")
         return v
 
 
@@ -119,9 +119,9 @@ class _Integer:
 
     def check(self, value: object) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise _InvalidValueError("wrong type")
+            raise InvalidValueError("wrong type")
         if not self.low <= value <= self.high:
-            raise _InvalidValueError("out of range")
+            raise InvalidValueError("out of range")
         return int(value)
 
 
@@ -132,7 +132,7 @@ class _Bool:
 
     def check(self, value: object) -> bool:
         if not isinstance(value, bool):
-            raise _InvalidValueError("wrong type")
+            raise InvalidValueError("wrong type")
         return value
 
 
@@ -145,9 +145,9 @@ class _Choice:
 
     def check(self, value: object) -> str:
         if not isinstance(value, str):
-            raise _InvalidValueError("wrong type")
+            raise InvalidValueError("wrong type")
         if value not in self.options:
-            raise _InvalidValueError("not a known choice")
+            raise InvalidValueError("not a known choice")
         return value
 
 
@@ -160,9 +160,9 @@ class _Path:
 
     def check(self, value: object) -> str:
         if not isinstance(value, str):
-            raise _InvalidValueError("wrong type")
+            raise InvalidValueError("wrong type")
         if not value.strip():
-            raise _InvalidValueError("empty")
+            raise InvalidValueError("empty")
         return value
 
 
@@ -186,12 +186,12 @@ class _Numbers:
 
     def check(self, value: object) -> tuple[float, ...]:
         if not isinstance(value, list):
-            raise _InvalidValueError("wrong type")
+            raise InvalidValueError("wrong type")
         if (self.length and len(value) != self.length) or not value:
-            raise _InvalidValueError("wrong length")
+            raise InvalidValueError("wrong length")
         out = tuple(self.item.check(v) for v in value)
         if self.increasing and any(b <= a for a, b in zip(out, out[1:], strict=False)):
-            raise _InvalidValueError("not increasing")
+            raise InvalidValueError("not increasing")
         return out
 
 
@@ -206,16 +206,16 @@ class _OneOf:
         for s in self.specs:
             try:
                 return s.check(value)
-            except _InvalidValueError:
+            except InvalidValueError:
                 continue
-        raise _InvalidValueError("no alternative")
+        raise InvalidValueError("no alternative")
 
 
 _ANY = _Number()
 _POS = _Number(0.0, low_open=True)
 _NONNEG = _Number(0.0)
 _ZETA = _Number(UNDERDAMPED.low, UNDERDAMPED.high, UNDERDAMPED.low_open, UNDERDAMPED.high_open)
-_DURATION = _Number(0.0, low_open=True)
+DURATION = _Number(0.0, low_open=True)
 
 _BOUC_WEN_KEYS = {
     "kv": _POS,
@@ -230,7 +230,7 @@ _BOUC_WEN_KEYS = {
     "max_substep_v": _POS,
 }
 _MISMATCH_KEYS = ("kv", "A", "beta", "gamma", "n", "delta")
-_INTEGRATION_KEYS = ("substeps", "max_substep_v")
+INTEGRATION_KEYS = ("substeps", "max_substep_v")
 
 STAGE_FORMS: dict[str, tuple[str, ...]] = {
     "coefficients": ("a0", "a1", "b0", "b1"),
@@ -246,7 +246,7 @@ STAGE_FORMS: dict[str, tuple[str, ...]] = {
 """The three ways to give the stage axis, and their keys."""
 
 # Which reference keys each kind uses (kind itself is always allowed).
-_REFERENCE_USES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+REFERENCE_USES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # kind: (required, optional)
     "triangle": (("frequency_hz", "low_um", "high_um"), ()),
     "sine": (("frequency_hz", "low_um", "high_um"), ()),
@@ -259,7 +259,7 @@ _REFERENCE_USES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 SCHEMA: dict[str, Any] = {
     "run": {
         "sample_rate_hz": _POS,
-        "duration_s": _DURATION,
+        "duration_s": DURATION,
         "seed": _Integer(0, 2**63 - 1),
     },
     "model": {"file": _Path("model file")},
@@ -371,7 +371,7 @@ _SYNONYMS = {
 # Checking a parsed TOML document against the schema.
 
 
-class _Context:
+class Context:
     """Where a scenario came from: names it in messages and resolves its relative paths."""
 
     def __init__(self, source: str, base_dir: Path) -> None:
@@ -411,7 +411,7 @@ class _Context:
         return p
 
 
-def _unknown(ctx: _Context, prefix: str, key: str, value: object, allowed: list[str]) -> None:
+def _unknown(ctx: Context, prefix: str, key: str, value: object, allowed: list[str]) -> None:
     """Raise the error for an unknown key, suggesting the closest known one."""
     dotted = f"{prefix}{key}"
     thing = f"section [{dotted}]" if isinstance(value, dict) else f"key {dotted}"
@@ -445,8 +445,8 @@ def schema_of(dotted: str) -> Any:
     return node
 
 
-def _check_table(
-    ctx: _Context, data: dict[str, Any], schema: dict[str, Any], prefix: str = ""
+def check_table(
+    ctx: Context, data: dict[str, Any], schema: dict[str, Any], prefix: str = ""
 ) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in data.items():
@@ -461,7 +461,7 @@ def _check_table(
                     "section",
                     dotted,
                 )
-            out[key] = _check_table(ctx, value, spec, dotted + ".")
+            out[key] = check_table(ctx, value, spec, dotted + ".")
         else:
             if isinstance(value, dict):
                 raise ctx.error(
@@ -471,12 +471,12 @@ def _check_table(
                 )
             try:
                 out[key] = spec.check(value)
-            except _InvalidValueError as exc:
+            except InvalidValueError as exc:
                 raise ctx.bad_value(dotted, value, spec, str(exc)) from None
     return out
 
 
-def _build(ctx: _Context, section: str, factory: Any, *args: Any, **kwargs: Any) -> Any:
+def build(ctx: Context, section: str, factory: Any, *args: Any, **kwargs: Any) -> Any:
     """Call a parameter factory; its own ValueError comes back prefixed with the section."""
     try:
         return factory(*args, **kwargs)

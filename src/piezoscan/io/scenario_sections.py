@@ -7,7 +7,6 @@ dataclass, whose own checks are passed on prefixed with the section.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -21,10 +20,11 @@ from ..references import ReferenceSpec
 from ..stage import AmplifierParams, SensorParams, StageParams
 from ..units import NM_PER_M, PER_M, UM_PER_M
 from .csv_table import read_matrix
-from .scenario_schema import _REFERENCE_USES, SCHEMA, STAGE_FORMS, _build, _Context
+from .model_file import load_model
+from .scenario_schema import REFERENCE_USES, SCHEMA, STAGE_FORMS, Context, build
 
 
-def _stage(ctx: _Context, sec: dict[str, Any]) -> StageParams:
+def stage_params(ctx: Context, sec: dict[str, Any]) -> StageParams:
     used = [f for f, keys in STAGE_FORMS.items() if any(k in sec for k in keys)]
     if len(used) > 1:
         first = {f: next(k for k in STAGE_FORMS[f] if k in sec) for f in used}
@@ -35,7 +35,7 @@ def _stage(ctx: _Context, sec: dict[str, Any]) -> StageParams:
             "stage",
         )
     if not used or used[0] == "coefficients":
-        return _build(ctx, "stage", StageParams, **sec)
+        return build(ctx, "stage", StageParams, **sec)
     form = used[0]
     missing = [k for k in STAGE_FORMS[form] if k not in sec]
     if missing:
@@ -45,22 +45,22 @@ def _stage(ctx: _Context, sec: dict[str, Any]) -> StageParams:
             key,
         )
     if form == "modal":
-        return _build(
+        return build(
             ctx, "stage", StageParams.from_modal,
             sec["natural_frequency_hz"], sec["damping_ratio"], sec["dc_gain_um_per_v"] / UM_PER_M,
         )
-    return _build(ctx, "stage", StageParams.from_physical, **sec)
+    return build(ctx, "stage", StageParams.from_physical, **sec)
 
 
-def _bouc_wen_kwargs(sec: dict[str, Any]) -> dict[str, Any]:
+def bouc_wen_kwargs(sec: dict[str, Any]) -> dict[str, Any]:
     kw = {k: v for k, v in sec.items() if k != "x0_um"}
     if "x0_um" in sec:
         kw["x0"] = sec["x0_um"] / UM_PER_M
     return kw
 
 
-def _observer(
-    ctx: _Context, sec: dict[str, Any], actuator: BoucWenParams
+def observer_params(
+    ctx: Context, sec: dict[str, Any], actuator: BoucWenParams
 ) -> BoucWenParams | None:
     values = sec.get("values", {})
     mismatch = sec.get("mismatch", {})
@@ -74,13 +74,13 @@ def _observer(
         )
     if not values and not mismatch:
         return None
-    obs = _build(ctx, "observer.values", replace, actuator, **_bouc_wen_kwargs(values))
+    obs = build(ctx, "observer.values", replace, actuator, **bouc_wen_kwargs(values))
     if mismatch:
-        obs = _build(ctx, "observer.mismatch", obs.scaled, **mismatch)
+        obs = build(ctx, "observer.mismatch", obs.scaled, **mismatch)
     return obs
 
 
-def _sensor(ctx: _Context, sec: dict[str, Any], seed: int) -> SensorParams:
+def sensor_params(ctx: Context, sec: dict[str, Any], seed: int) -> SensorParams:
     kw: dict[str, Any] = {"seed": seed}
     if "noise_rms_nm" in sec:
         kw["noise_rms"] = sec["noise_rms_nm"] / NM_PER_M
@@ -90,10 +90,10 @@ def _sensor(ctx: _Context, sec: dict[str, Any], seed: int) -> SensorParams:
     if "range_um" in sec:
         kw["range_min"] = sec["range_um"][0] / UM_PER_M
         kw["range_max"] = sec["range_um"][1] / UM_PER_M
-    return _build(ctx, "sensor", SensorParams, **kw)
+    return build(ctx, "sensor", SensorParams, **kw)
 
 
-def _rmrac(ctx: _Context, sec: dict[str, Any]) -> RMRACParams:
+def rmrac_params(ctx: Context, sec: dict[str, Any]) -> RMRACParams:
     kw = dict(sec)
     gains = kw.pop("initial_gains", None)
     if gains == "paper":
@@ -102,49 +102,39 @@ def _rmrac(ctx: _Context, sec: dict[str, Any]) -> RMRACParams:
         kw["initial_gains"] = (0.0, 0.0, 0.0)
     elif gains is not None:
         kw["initial_gains"] = tuple(gains)
-    return _build(ctx, "controller.rmrac", RMRACParams, **kw)
+    return build(ctx, "controller.rmrac", RMRACParams, **kw)
 
 
-def _pid(ctx: _Context, sec: dict[str, Any], amplifier: AmplifierParams) -> PIDParams:
+def pid_params(ctx: Context, sec: dict[str, Any], amplifier: AmplifierParams) -> PIDParams:
     kw = {k: v for k, v in sec.items() if k not in ("limits", "tracking_time_s")}
     kw["u_min"], kw["u_max"] = sec.get("limits", (amplifier.u_min, amplifier.u_max))
     if "tracking_time_s" in sec:
         kw["tracking_time"] = sec["tracking_time_s"]
-    return _build(ctx, "controller.pid", PIDParams, **kw)
+    return build(ctx, "controller.pid", PIDParams, **kw)
 
 
-def _model(ctx: _Context, checked: dict[str, Any]) -> tuple[Any, Any, dict[str, Any]]:
+def model_file_params(ctx: Context, checked: dict[str, Any]) -> tuple[Any, Any, dict[str, Any]]:
+    """(actuator, stage, metadata) of the scenario's ``model.file``."""
     key = "model.file"
     path = ctx.path(key, checked["model"]["file"])
-    try:
-        module = importlib.import_module("piezoscan.identify.model_file")
-        load_model = module.load_model
-    except (ImportError, AttributeError):
-        raise ctx.error(
-            f"{key}: reading model files needs piezoscan.identify.model_file (load_model), "
-            "which this installation does not have; give [stage] and [actuator] instead",
-            key,
-        ) from None
     try:
         actuator, stage, metadata = load_model(path)
     except (ValueError, OSError, KeyError, TypeError) as exc:
         raise ctx.error(f"{key} = \"{checked['model']['file']}\": {exc}", key) from None
-    if not isinstance(actuator, BoucWenParams) or not isinstance(stage, StageParams):
-        raise ctx.error(f"{key}: load_model did not return (BoucWenParams, StageParams, ...)", key)
     return actuator, stage, dict(metadata or {})
 
 
-def _reference(ctx: _Context, sec: dict[str, Any]) -> ReferenceSpec:
+def reference_spec(ctx: Context, sec: dict[str, Any]) -> ReferenceSpec:
     if "kind" not in sec:
         raise ctx.error(
             f"reference.kind is missing; allowed: {SCHEMA['reference']['kind'].allowed()}",
             "reference.kind",
         )
     kind = sec["kind"]
-    required, optional = _REFERENCE_USES[kind]
+    required, optional = REFERENCE_USES[kind]
     for k in sec:
         if k != "kind" and k not in required and k not in optional:
-            users = [kd for kd, (r, o) in _REFERENCE_USES.items() if k in r or k in o]
+            users = [kd for kd, (r, o) in REFERENCE_USES.items() if k in r or k in o]
             raise ctx.error(
                 f'reference.{k} is not used with kind = "{kind}"; it belongs to kind = '
                 + " or ".join(f'"{u}"' for u in users),
@@ -186,7 +176,7 @@ def _reference(ctx: _Context, sec: dict[str, Any]) -> ReferenceSpec:
 
 
 def _read_reference_file(
-    ctx: _Context, path: Path, given: str
+    ctx: Context, path: Path, given: str
 ) -> tuple[np.ndarray | None, np.ndarray]:
     """(times or None, values) of a reference file; values still in the file's unit."""
     key = "reference.file"
