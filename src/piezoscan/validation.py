@@ -63,11 +63,9 @@ def check_range(
         The value.
     """
     v = check_finite(name, value)
-    bad_low = v <= low if low_open else v < low
-    bad_high = v >= high if high_open else v > high
-    if bad_low or bad_high:
-        raise ValueError(f"{name} = {value!r} is outside "
-                         f"{interval_text(low, high, low_open, high_open)}")
+    interval = Interval(low, high, low_open, high_open)
+    if not interval.contains(v):
+        raise ValueError(f"{name} = {value!r} is outside {interval.text()}")
     return v
 
 
@@ -145,6 +143,12 @@ class Interval:
     high: float = math.inf
     low_open: bool = False
     high_open: bool = False
+
+    def contains(self, v: float) -> bool:
+        """Whether the number ``v`` lies inside."""
+        bad_low = v <= self.low if self.low_open else v < self.low
+        bad_high = v >= self.high if self.high_open else v > self.high
+        return not (bad_low or bad_high)
 
     def check(self, name: str, value: float) -> float:
         """``value`` if it is finite and inside, else ``ValueError`` (:func:`check_range`)."""

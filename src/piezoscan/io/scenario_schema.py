@@ -8,6 +8,7 @@ dotted path and says what is allowed, with the closest known key suggested for a
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ from ..loop import SHAPER_NAMES
 from ..references import REFERENCE_KINDS
 from ..shaping.digitizing import DIGITIZE_METHODS
 from ..units import PER_M
-from ..validation import SUBSTEPS, UNDERDAMPED, interval_text
+from ..validation import SUBSTEPS, UNDERDAMPED, Interval, interval_text
 from .formats import OUTPUT_FORMATS
 
 
@@ -78,12 +79,7 @@ class InvalidValueError(Exception):
 
 
 @dataclass(frozen=True)
-class _Number:
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = False
-    high_open: bool = False
-
+class _Number(Interval):
     def allowed(self) -> str:
         lo, hi = self.low, self.high
         if lo == -math.inf and hi == math.inf:
@@ -100,9 +96,7 @@ class _Number:
         v = float(value)
         if not math.isfinite(v):
             raise InvalidValueError("not finite")
-        bad_low = v <= self.low if self.low_open else v < self.low
-        bad_high = v >= self.high if self.high_open else v > self.high
-        if bad_low or bad_high:
+        if not self.contains(v):
             raise InvalidValueError("out of range")
         return v
 
@@ -214,7 +208,7 @@ class _OneOf:
 _ANY = _Number()
 _POS = _Number(0.0, low_open=True)
 _NONNEG = _Number(0.0)
-_ZETA = _Number(UNDERDAMPED.low, UNDERDAMPED.high, UNDERDAMPED.low_open, UNDERDAMPED.high_open)
+_ZETA = _Number(**dataclasses.asdict(UNDERDAMPED))
 DURATION = _Number(0.0, low_open=True)
 
 _BOUC_WEN_KEYS = {
