@@ -28,6 +28,7 @@ try:  # an installed piezoscan, else the source tree next to this file
 except ImportError:  # pragma: no cover - depends on the environment
     sys.path.insert(0, str(_HERE.parent / "src"))
 
+from piezoscan.control.registry import CONTROLLER_NAMES  # noqa: E402
 from piezoscan.scan.metrics import summary  # noqa: E402
 from piezoscan.scan.scanner import scan_platform, simulate_scan  # noqa: E402
 from piezoscan.scan.trajectories import ScanParams  # noqa: E402
@@ -36,7 +37,7 @@ from piezoscan.scan.trajectories import ScanParams  # noqa: E402
 def main(argv: list[str] | None = None) -> int:
     """Time one scan and print the result; returns the exit status."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--controller", default="rmrac", choices=("rmrac", "pid", "open"))
+    p.add_argument("--controller", default="rmrac", choices=CONTROLLER_NAMES)
     p.add_argument("--lines", type=int, default=256)
     p.add_argument("--pixels", type=int, default=256)
     p.add_argument("--rate", type=float, default=10.0)

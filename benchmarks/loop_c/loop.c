@@ -117,7 +117,7 @@ static double sensor_step(const double *p, double *s, double x, double noise)
     return y;
 }
 
-/* shaping.fir_step */
+/* shaping.fir.fir_step */
 static double fir_step(const double *taps, double *buf, long n, double x)
 {
     for (long j = n - 1; j > 0; j--) buf[j] = buf[j - 1];
@@ -197,7 +197,7 @@ int run_loop(long n, const double *x_d, const double *f, const double *noise, do
     for (long k = 0; k < n; k++) {
         double x = s_stage[0];
         double y = sensor_step(sens_p, s_sens, x, noise[k]);
-        /* controller side: loop.controller_chain_step */
+        /* controller side: chain.chain_step */
         double r = fir_step(taps, shaper_buf, ntaps, x_d[k]) / r_scale;
         double xm = s_ref[0];
         double u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt);
