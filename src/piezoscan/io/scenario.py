@@ -76,6 +76,7 @@ __all__ = [
     "ReferenceSpec",
     "OutputOptions",
     "load_scenario",
+    "scenario_with_model",
     "loads_scenario",
     "parse_scenario",
     "example_path",
@@ -413,6 +414,25 @@ def load_scenario(path: str | Path) -> Scenario:
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{source}: cannot read the scenario: {exc}") from None
     return loads_scenario(text, p.resolve().parent, source)
+
+
+def scenario_with_model(scenario: Scenario, model_path: str | Path) -> Scenario:
+    """The scenario with its stage and actuator from the model file ``model_path``.
+
+    As if the file said ``[model] file = ...``: the ``[stage]`` table and the ``[actuator]``
+    model parameters are dropped (``actuator.substeps`` and ``max_substep_v`` stay), the rest
+    (observer mismatch, shaper design, open-loop gain) is built on the model again.
+    """
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scenario.data.items()}
+    data.pop("stage", None)
+    actuator = {k: v for k, v in data.get("actuator", {}).items() if k in INTEGRATION_KEYS}
+    data.pop("actuator", None)
+    if actuator:
+        data["actuator"] = actuator
+    data["model"] = {"file": str(Path(model_path).resolve())}
+    source = Path(scenario.source)
+    base = source.resolve().parent if source.is_file() else Path(".")
+    return parse_scenario(data, base, scenario.source)
 
 
 def example_path() -> Path:
