@@ -1,7 +1,10 @@
-"""The closed loop in C (``loop.c``), compiled at run time with the system compiler, via ctypes.
+"""The closed loop in C, compiled at run time with the system compiler, via ctypes.
 
-Used only by the speed benchmark and its equality test. Nothing compiled is committed: the
-shared library is built with ``cc -O2`` in a temporary directory the first time it is needed.
+``loop.c`` holds the loop only; the blocks are the package's own C (the code ``piezoscan
+export-c`` ships, :func:`piezoscan.export.c_source.c_functions`), put in front of it with the
+layout enums, so the benchmark measures the exported blocks. Used only by the speed benchmark
+and its equality test. Nothing compiled is committed: the shared library is built with
+``cc -O2`` in a temporary directory the first time it is needed.
 """
 
 from __future__ import annotations
@@ -31,6 +34,23 @@ _ARGTYPES = [
 ]
 
 
+BLOCKS = ("pz_sensor_step", "pz_fir_step", "pz_rmrac_step", "pz_rmrac_report", "pz_pid_step",
+          "pz_pid_report", "pz_feedforward_step", "pz_feedforward_report",
+          "pz_second_order_step", "pz_linearize", "pz_amplifier_step", "pz_bouc_wen_step",
+          "pz_actuator_drive")
+"""The package's C functions the loop calls."""
+
+
+def full_source() -> str:
+    """``loop.c`` behind the package's block C (double precision) and layout enums."""
+    from piezoscan.export.c_source import c_functions, layout_enums, precision_prelude
+
+    return "\n".join([
+        "#include <math.h>", "typedef double pz_real;", precision_prelude("double"),
+        layout_enums(), c_functions(BLOCKS), SOURCE.read_text(),
+    ])
+
+
 def compiler() -> str | None:
     """Path of the system C compiler (``$CC`` or ``cc``), or None when there is none."""
     return shutil.which(os.environ.get("CC", "cc"))
@@ -52,7 +72,9 @@ def load() -> ctypes.CDLL:
         raise RuntimeError("no C compiler found (set CC or install cc)")
     with tempfile.TemporaryDirectory(prefix="piezoscan_loop_c_") as tmp:
         lib_path = Path(tmp) / "libloop.so"
-        cmd = [cc, *CFLAGS, "-o", str(lib_path), str(SOURCE), "-lm"]
+        source = Path(tmp) / "loop_full.c"
+        source.write_text(full_source())
+        cmd = [cc, *CFLAGS, "-o", str(lib_path), str(source), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
