@@ -119,10 +119,13 @@ def c_number(value: float, precision: str = "double") -> str:
     v = float(value)
     if math.isnan(v):
         raise ValueError("NaN cannot be written as a C constant")
+    if precision == "float":
+        with np.errstate(over="ignore"):
+            v = float(np.float32(v))  # beyond float's range it is infinite
     if math.isinf(v):
         huge = "HUGE_VALF" if precision == "float" else "HUGE_VAL"
         return huge if v > 0 else f"(-{huge})"
-    text = repr(float(np.float32(v))) if precision == "float" else repr(v)
+    text = repr(v)
     if not any(c in text for c in ".en"):
         text += ".0"
     return text + ("f" if precision == "float" else "")

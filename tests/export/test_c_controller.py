@@ -1,0 +1,135 @@
+"""The generated C controller is the Python chain: it compiles with warnings as errors for
+every controller, shaper and robust term, and pz_step equals ControllerChain.step sample for
+sample (double), through adaptation, amplifier limits and frozen adaptation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from piezoscan.chain import ControllerChain
+from piezoscan.control import PAPER_GAINS, RMRACParams
+from piezoscan.control.rmrac import S_PHI0, S_PHI2
+from piezoscan.export.c_build import CompiledController, compile_c, find_compiler
+from piezoscan.export.c_controller import HEADER_NAME, SOURCE_NAME, generate_controller
+from piezoscan.hysteresis import BoucWenParams
+from piezoscan.loop import LoopConfig, simulate
+from piezoscan.references import sine, square, time_vector
+from piezoscan.stage import AmplifierParams, SensorParams
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler on this machine")
+
+FS = 50e3
+SECONDS = 2.0
+
+
+def _write(config: LoopConfig, folder: Path, precision: str = "double") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    code = generate_controller(ControllerChain(config), precision)
+    (folder / HEADER_NAME).write_text(code.header)
+    (folder / SOURCE_NAME).write_text(code.source)
+    return folder
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("controller", ["rmrac", "pid", "open"])
+@pytest.mark.parametrize("boundary_layer", [0.0, 2e-6])
+def test_generated_code_compiles_with_warnings_as_errors(tmp_path, controller, precision,
+                                                         boundary_layer):
+    cfg = LoopConfig(controller=controller, rmrac=RMRACParams(boundary_layer=boundary_layer))
+    d = _write(cfg, tmp_path, precision)
+    compile_c([d / SOURCE_NAME], d / "ctrl.o", flags=("-c", "-std=c99", "-O2", "-Wall",
+                                                       "-Wextra", "-Werror", "-pedantic"))
+
+
+@pytest.mark.parametrize("shaper", ["none", "zv", "zvd", "zvdd", "ei"])
+def test_every_shaper_compiles_and_runs_like_the_chain(tmp_path, shaper):
+    cfg = LoopConfig(shaper=shaper)
+    x_d = np.linspace(0.0, 10e-6, 2000)
+    res = simulate(cfg, x_d)
+    u_a, _ = CompiledController(_write(cfg, tmp_path)).replay(x_d, res.y)
+    np.testing.assert_array_equal(u_a, res.u_a)
+
+
+CASES = {
+    # adapting from zero gains, a boundary-layer robust term, a mismatched observer; the
+    # square's edges drive the amplifier to its limit and adaptation freezes there
+    "rmrac_limits_frozen": LoopConfig(
+        amplifier=AmplifierParams(u_max=40.0),
+        observer=BoucWenParams().scaled(A=1.05, kv=0.98),
+        rmrac=RMRACParams(boundary_layer=2e-6, freeze_on_saturation=True),
+        sensor=SensorParams(noise_rms=5e-9, seed=11),
+    ),
+    "rmrac_sgn_warm": LoopConfig(rmrac=RMRACParams(initial_gains=PAPER_GAINS),
+                                 sensor=SensorParams(noise_rms=5e-9, seed=12)),
+    "pid_limits": LoopConfig(controller="pid", amplifier=AmplifierParams(u_max=40.0),
+                             sensor=SensorParams(noise_rms=5e-9, seed=13)),
+    "open_no_linearizer": LoopConfig(controller="open", linearize=False, shaper="zv",
+                                     sensor=SensorParams(noise_rms=5e-9, seed=14)),
+}
+
+
+def _trajectory() -> np.ndarray:
+    t = time_vector(SECONDS, FS)
+    x = sine(t, 20.0, 2e-6, 12e-6)
+    x[t >= 1.0] = square(t[t >= 1.0], 25.0, 1e-6, 15e-6)
+    return x
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_pz_step_equals_controller_chain_step_for_2_s_at_50_khz(tmp_path, case):
+    cfg = CASES[case]
+    x_d = _trajectory()
+    y = simulate(cfg, x_d).y  # a closed-loop measurement for the chain to answer
+    chain = ControllerChain(cfg)
+    want = np.array([chain.step(a, b) for a, b in zip(x_d, y, strict=True)])
+    c = CompiledController(_write(cfg, tmp_path))
+    got, sat = c.replay(x_d, y)
+    assert np.max(np.abs(got - want)) <= 1e-9  # V; measured: 0 (the same bits)
+    if "limits" in case:
+        assert 0 < int(sat.sum()) < sat.shape[0]  # the amplifier limits, and not always
+    if cfg.controller == "rmrac":
+        np.testing.assert_array_equal(c.gains(), chain.controller.gains)
+    else:
+        np.testing.assert_array_equal(c.gains(), np.zeros(3))
+
+
+def test_init_restarts_and_set_gains_warm_starts_like_the_chain(tmp_path):
+    cfg = CASES["rmrac_limits_frozen"]
+    x_d = _trajectory()[:5000]
+    y = simulate(cfg, x_d).y
+    c = CompiledController(_write(cfg, tmp_path))
+    first, _ = c.replay(x_d, y)
+    c.init()
+    again, _ = c.replay(x_d, y)
+    np.testing.assert_array_equal(first, again)
+
+    warm = np.array(PAPER_GAINS)
+    chain = ControllerChain(cfg)
+    chain.arrays.cs[S_PHI0:S_PHI2 + 1] = warm
+    want = np.array([chain.step(a, b) for a, b in zip(x_d, y, strict=True)])
+    c.init()
+    c.set_gains(warm)
+    got, _ = c.replay(x_d, y)
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("case", ["rmrac_limits_frozen", "pid_limits", "rmrac_sgn_warm"])
+def test_float_controller_follows_double_on_the_same_inputs(tmp_path, case):
+    cfg = CASES[case]
+    x_d = _trajectory()
+    y = simulate(cfg, x_d).y
+    u_d, _ = CompiledController(_write(cfg, tmp_path / "d")).replay(x_d, y)
+    u_f, _ = CompiledController(_write(cfg, tmp_path / "f", "float")).replay(x_d, y)
+    diff = np.abs(u_f - u_d)
+    assert np.median(diff) < 1e-5  # V (measured 0.05-0.7 uV)
+    if cfg.rmrac.boundary_layer > 0.0 or cfg.controller != "rmrac":
+        assert diff.max() < 0.01  # V (measured 2-3 mV over 2 s)
+    else:
+        # sgn switching: where e_hat is within rounding of zero, float and double may take
+        # the robust term's opposite signs, a jump of 2 ks, at a few samples
+        flips = diff > 0.1
+        assert flips.mean() < 1e-3  # measured 2 samples of 100 000
+        assert diff.max() <= 2.0 * cfg.rmrac.ks + 0.01
