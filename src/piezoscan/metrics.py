@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._jit import njit
+
 
 def _as_mask(n: int, mask: np.ndarray | None) -> np.ndarray:
     if mask is None:
@@ -32,10 +34,33 @@ def mrce(mace_value: float, x_fs: float) -> float:
     return 100.0 * mace_value / x_fs
 
 
+@njit(cache=True, inline="always")
+def add_square(acc, i: int, e: float) -> None:
+    """Add ``e**2`` to the compensated (Kahan) sum ``acc[i]`` (sum) and ``acc[i + 1]`` (carry).
+
+    The one summation of squared errors: :func:`rms_error` runs it over a record, the batch
+    kernel sample by sample, so both give the same bits.
+    """
+    y = e * e - acc[i + 1]
+    t = acc[i] + y
+    acc[i + 1] = (t - acc[i]) - y
+    acc[i] = t
+
+
+@njit(cache=True)
+def _sum_of_squares(err: np.ndarray, mask: np.ndarray) -> float:
+    acc = np.zeros(2)
+    for k in range(err.shape[0]):
+        if mask[k]:
+            add_square(acc, 0, err[k])
+    return acc[0]
+
+
 def rms_error(x: np.ndarray, x_ref: np.ndarray, mask: np.ndarray | None = None) -> float:
-    """Root-mean-square error over the samples selected by ``mask``."""
-    err = np.asarray(x, dtype=float) - np.asarray(x_ref, dtype=float)
-    return float(np.sqrt(np.mean(err[_as_mask(err.shape[0], mask)] ** 2)))
+    """Root-mean-square error over the samples selected by ``mask`` (a compensated sum)."""
+    err = np.ascontiguousarray(np.asarray(x, dtype=float) - np.asarray(x_ref, dtype=float))
+    m = np.ascontiguousarray(_as_mask(err.shape[0], mask))
+    return float(np.sqrt(_sum_of_squares(err, m) / np.count_nonzero(m)))
 
 
 def window(t: np.ndarray, start: float, stop: float = np.inf) -> np.ndarray:

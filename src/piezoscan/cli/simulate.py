@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..io.formats import OUTPUT_FORMATS
-from ..units import UM_PER_M
 from . import UsageError
 
 if TYPE_CHECKING:
@@ -64,27 +63,11 @@ def summarize(scenario: Scenario, result: LoopResult) -> dict[str, Any]:
         ``x_fs_um`` (largest desired displacement in the window), ``window_s``,
         ``final_gains`` (RMRAC only, else None), ``saturated_samples`` and run facts.
     """
-    import numpy as np
-
-    from ..metrics import mace, mrce, rms_error
+    from ..run_metrics import scores
 
     start, stop = scenario.window_s
-    mask = scenario.score_mask(result.t)
-    x_fs = float(np.max(np.abs(result.x_d[mask])))
-
-    def scores(signal: np.ndarray) -> dict[str, float | None]:
-        m = mace(signal, result.x_m, mask)
-        return {
-            "mace_um": m * UM_PER_M,
-            "mrce_pct": mrce(m, x_fs) if x_fs > 0.0 else None,
-            "rms_error_um": rms_error(signal, result.x_m, mask) * UM_PER_M,
-        }
-
     cfg = scenario.config
-    gains = None
-    if cfg.controller == "rmrac":
-        phi0, phi1, phi2 = result.final_gains()
-        gains = {"phi0": phi0, "phi1_v_per_m": phi1, "phi2_v_s_per_m": phi2}
+    s = scores(result, scenario.score_mask(result.t))
     return {
         "controller": cfg.controller,
         "shaper": cfg.shaper,
@@ -97,12 +80,7 @@ def summarize(scenario: Scenario, result: LoopResult) -> dict[str, Any]:
                  "eq (45)",
         "window_s": [start, min(stop, scenario.duration_s)],
         "exclude_after_edges_s": scenario.exclude_after_edges_s,
-        "scored_samples": int(np.count_nonzero(mask)),
-        "x_fs_um": x_fs * UM_PER_M,
-        "true": scores(result.x),
-        "measured": scores(result.y),
-        "final_gains": gains,
-        "saturated_samples": int(np.count_nonzero(result.saturated > 0.5)),
+        **s,
     }
 
 
