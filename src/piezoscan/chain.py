@@ -123,13 +123,15 @@ def chain_step(
 
 
 @njit(cache=True, inline="always")
-def _param_block(params, i):
+def param_block(params, i):
+    """Block ``i`` (``B_*``) of a packed parameter vector, as a view."""
     o = H_PARAM_OFFSETS + i
     return params[int(params[o]):int(params[o + 1])]
 
 
 @njit(cache=True, inline="always")
-def _state_block(params, state, i):
+def state_block(params, state, i):
+    """Block ``i`` (``B_REF`` ...) of a packed state vector, as a view."""
     o = H_STATE_OFFSETS + i
     return state[int(params[o]):int(params[o + 1])]
 
@@ -141,12 +143,12 @@ def packed_chain_step(params, state, x_d, y):
     The other outputs of the sample (r, x_m, u, saturated) are left in ``state[Z_*]``.
     """
     r, xm, u, u_a, sat = chain_step(
-        _param_block(params, B_TAPS), _state_block(params, state, B_BUF), params[H_R_SCALE],
-        _param_block(params, B_ADM).reshape((2, 2)), _param_block(params, B_BDM).reshape((2, 2)),
-        _state_block(params, state, B_REF), int(params[H_MODE]), _param_block(params, B_CP),
-        _state_block(params, state, B_CS), params[H_LIN_ON] != 0.0,
-        _param_block(params, B_POBS), _state_block(params, state, B_OBS),
-        _param_block(params, B_AMP), x_d, y, params[H_DT],
+        param_block(params, B_TAPS), state_block(params, state, B_BUF), params[H_R_SCALE],
+        param_block(params, B_ADM).reshape((2, 2)), param_block(params, B_BDM).reshape((2, 2)),
+        state_block(params, state, B_REF), int(params[H_MODE]), param_block(params, B_CP),
+        state_block(params, state, B_CS), params[H_LIN_ON] != 0.0,
+        param_block(params, B_POBS), state_block(params, state, B_OBS),
+        param_block(params, B_AMP), x_d, y, params[H_DT],
     )
     state[Z_R] = r
     state[Z_XM] = xm

@@ -1,0 +1,182 @@
+"""Many runs of one axis in one compiled call, parallel over the runs, metrics reduced online.
+
+:func:`run_batch` runs a list of configurations on one desired trajectory (and one scoring
+mask): every run is the loop of :func:`piezoscan.loop.run_kernel` (the same block kernels, in
+the same order), its scores reduced sample by sample with
+:func:`piezoscan.run_metrics.accumulate`, so the memory does not grow with the run's length
+and a batch of one gives ``simulate``'s scores bit for bit. The runs are spread over the
+machine's cores with numba's ``prange`` (the kernel releases the GIL), and the record is
+processed in blocks of samples so the sensor noise (numpy's generator, the same stream as
+``simulate``) is drawn a block at a time.
+
+Each run's controller side is its packed chain (:class:`piezoscan.chain.ControllerChain`,
+``params`` and ``state``, padded into the rows of two matrices); its plant is packed into
+two rows in the layout ``PP_*`` / ``PS_*`` below.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numba import prange
+
+from ._jit import njit
+from .chain import (
+    B_ADM,
+    B_AMP,
+    B_BDM,
+    B_BUF,
+    B_CP,
+    B_CS,
+    B_OBS,
+    B_POBS,
+    B_REF,
+    B_TAPS,
+    H_DT,
+    H_LIN_ON,
+    H_MODE,
+    H_R_SCALE,
+    H_STATE_OFFSETS,
+    ControllerChain,
+    chain_step,
+    param_block,
+    state_block,
+)
+from .control.rmrac import S_PHI0, S_PHI2
+from .hysteresis import N_PARAMS as N_BW
+from .loop import LoopConfig, check_record, plant_arrays, plant_step
+from .run_metrics import N_ACC, accumulate, scores_from_accumulator
+from .stage import sensor_step
+
+# Packed plant of one run: parameters [p_act | Ad | Bd | sens_p], state [s_act | s_stage | s_sens].
+PP_ACT, PP_AD, PP_BD, PP_SENS = 0, N_BW, N_BW + 4, N_BW + 8
+N_PP = N_BW + 13
+PS_ACT, PS_STAGE, PS_SENS = 0, 2, 4
+N_PS = 6
+
+MAX_BLOCK_VALUES = 4_000_000
+"""Largest noise block (runs x samples) drawn at once: 32 MB."""
+
+
+def _pad(rows: list[np.ndarray]) -> np.ndarray:
+    out = np.zeros((len(rows), max(r.shape[0] for r in rows)))
+    for i, r in enumerate(rows):
+        out[i, : r.shape[0]] = r
+    return out
+
+
+def _plant_rows(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
+    p = plant_arrays(config)
+    params = np.concatenate([p.p_act, p.Ad.ravel(), p.Bd.ravel(), p.sens_p])
+    state = np.concatenate([p.s_act, p.s_stage, p.s_sens])
+    return params, state
+
+
+@njit(cache=True, nogil=True)
+def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
+    """Advance one run (packed chain ``p``, ``s``; packed plant ``pp``, ``ps``; accumulator
+    ``a``) by ``noise.shape[0]`` samples from sample ``k0``; states in place."""
+    taps = param_block(p, B_TAPS)
+    buf = state_block(p, s, B_BUF)
+    Adm = param_block(p, B_ADM).reshape((2, 2))
+    Bdm = param_block(p, B_BDM).reshape((2, 2))
+    s_ref = state_block(p, s, B_REF)
+    cp = param_block(p, B_CP)
+    cs = state_block(p, s, B_CS)
+    p_obs = param_block(p, B_POBS)
+    s_obs = state_block(p, s, B_OBS)
+    amp_p = param_block(p, B_AMP)
+    r_scale, mode, lin_on, dt = p[H_R_SCALE], int(p[H_MODE]), p[H_LIN_ON] != 0.0, p[H_DT]
+    p_act = pp[PP_ACT:PP_AD]
+    Ad = pp[PP_AD:PP_BD].reshape((2, 2))
+    Bd = pp[PP_BD:PP_SENS].reshape((2, 2))
+    sens_p = pp[PP_SENS:N_PP]
+    s_act = ps[PS_ACT:PS_STAGE]
+    s_stage = ps[PS_STAGE:PS_SENS]
+    s_sens = ps[PS_SENS:N_PS]
+    for j in range(noise.shape[0]):
+        k = k0 + j
+        x = s_stage[0]
+        y = sensor_step(sens_p, s_sens, x, noise[j])
+        _r, xm, _u, u_a, sat = chain_step(
+            taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
+            amp_p, x_d[k], y, dt,
+        )
+        plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
+        accumulate(a, x_d[k], xm, x, y, sat, mask[k])
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def batch_block(x_d, f, mask, k0, noise, P, S, PP, PS, acc):
+    """Advance every run by ``noise.shape[1]`` samples from sample ``k0``, in parallel.
+
+    ``P``, ``S`` are the runs' packed chains (one per row), ``PP``, ``PS`` their packed
+    plants, ``acc`` their score accumulators (``N_ACC`` per row); all updated in place.
+    """
+    for i in prange(P.shape[0]):
+        run_block(x_d, f, mask, k0, noise[i], P[i], S[i], PP[i], PS[i], acc[i])
+
+
+def run_batch(
+    configs: Sequence[LoopConfig],
+    x_d: np.ndarray,
+    mask: np.ndarray,
+    disturbance: np.ndarray | None = None,
+) -> list[dict[str, Any]]:
+    """Run every configuration on the desired displacement ``x_d``; return each run's scores.
+
+    Parameters
+    ----------
+    configs : sequence of LoopConfig
+        The runs (at least one), all at the same sample rate.
+    x_d : ndarray
+        Desired displacement at the control rate, m.
+    mask : ndarray of bool
+        The samples scored (same length as ``x_d``).
+    disturbance : ndarray, optional
+        Disturbance of every run (default zero).
+
+    Returns
+    -------
+    list of dict
+        Per run, the scores of :func:`piezoscan.run_metrics.scores_from_accumulator` (the
+        ``simulate`` summary's metrics), equal bit for bit to those of ``simulate``.
+    """
+    if len(configs) == 0:
+        raise ValueError("configs must hold at least one LoopConfig")
+    x_d, f = check_record(x_d, disturbance)
+    m = np.ascontiguousarray(mask, dtype=np.bool_)
+    if m.shape != x_d.shape:
+        raise ValueError(f"mask has shape {m.shape}, expected {x_d.shape}")
+    rates = {c.sample_rate_hz for c in configs}
+    if len(rates) != 1:
+        raise ValueError(f"the runs of a batch share one sample rate, got {sorted(rates)}")
+    chains = [ControllerChain(c) for c in configs]
+    P = _pad([c.params for c in chains])
+    S = _pad([c.state for c in chains])
+    plants = [_plant_rows(c) for c in configs]
+    PP = np.stack([p for p, _ in plants])
+    PS = np.stack([s for _, s in plants])
+    acc = np.zeros((len(configs), N_ACC))
+    rngs = [np.random.default_rng(c.sensor.seed) for c in configs]
+    n = x_d.shape[0]
+    block = max(1, min(n, MAX_BLOCK_VALUES // len(configs)))
+    for k0 in range(0, n, block):
+        b = min(block, n - k0)
+        noise = np.empty((len(configs), b))
+        for i, (rng, c) in enumerate(zip(rngs, configs, strict=True)):
+            noise[i] = rng.standard_normal(b) * c.sensor.noise_rms
+        batch_block(x_d, f, m, k0, noise, P, S, PP, PS, acc)
+    out = []
+    for i, (chain, cfg) in enumerate(zip(chains, configs, strict=True)):
+        gains = None
+        if cfg.controller == "rmrac":
+            cs = S[i, int(chain.params[H_STATE_OFFSETS + B_CS]):]
+            gains = tuple(float(g) for g in cs[S_PHI0:S_PHI2 + 1])
+        out.append(scores_from_accumulator(acc[i], gains))
+    return out
+
+
+__all__ = ["batch_block", "run_batch"]
