@@ -1,8 +1,8 @@
 """The ``piezoscan`` command line: thin, every command calls the library.
 
 Each command lives in a module of its own (:mod:`.reproduce`, :mod:`.simulate`, :mod:`.excite`,
-:mod:`.identify`, :mod:`.scan`, :mod:`.export_c`) with ``add_arguments(parser)`` and
-``run(args)``; this module only wires them and turns bad input into a one-line error with
+:mod:`.identify`, :mod:`.scan`, :mod:`.export_c`, :mod:`.sil`) with ``add_arguments(parser)``
+and ``run(args)``; this module only wires them and turns bad input into a one-line error with
 exit status 2.
 
 Building the parser is light: a command module imports the library only inside ``run()``, and
@@ -28,6 +28,8 @@ COMMANDS = {
     "scan": ("piezoscan.cli.scan", "raster-scan a sample with the two-axis platform"),
     "export-c": ("piezoscan.cli.export_c",
                  "write the scenario's controller as C99 for a real-time target"),
+    "sil": ("piezoscan.cli.sil",
+            "run the exported C controller against the simulated plant, compare with Python"),
 }
 """Command name -> (module, one-line help)."""
 

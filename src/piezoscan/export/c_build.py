@@ -7,6 +7,7 @@ C99 compiler and libm.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
 import shutil
 import subprocess
@@ -47,7 +48,11 @@ def compile_c(sources: list[Path], output: Path, *, shared: bool = False,
     if shared:
         cmd += ["-shared", "-fPIC"]
     cmd += ["-o", str(output), *map(str, sources), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    except OSError as exc:
+        raise CompileError(f"cannot run the C compiler {cc}: {exc.strerror or exc}; "
+                           "install one, e.g. gcc, or set CC") from None
     if proc.returncode != 0:
         lines = [ln for ln in (proc.stderr or proc.stdout).splitlines() if ln.strip()]
         first = next((ln for ln in lines if "error" in ln), lines[0] if lines else "")
@@ -70,10 +75,75 @@ void pz_sil_replay(pz_ctrl *c, long n, const double *x_d, const double *y, doubl
         saturated[k] = (double)pz_saturated(c);
     }
 }
+
+/* r (V), x_m (m), u (V) of the last pz_step (c->last), and h_hat (m, c->s_obs[0]) */
+void pz_sil_last(const pz_ctrl *c, double out[4])
+{
+    out[0] = (double)c->last[0];
+    out[1] = (double)c->last[1];
+    out[2] = (double)c->last[2];
+    out[3] = (double)c->s_obs[0];
+}
+
+/* One sample for software in the loop: returns pz_step's u_a and leaves in rec
+ * r, x_m, u, h_hat (pz_sil_last), phi0, phi1, phi2 (pz_get_gains), saturated. */
+double pz_sil_step(pz_ctrl *c, double x_d, double y, double rec[8])
+{
+    double u_a = pz_step(c, x_d, y);
+    pz_sil_last(c, rec);
+    pz_get_gains(c, rec + 4);
+    rec[7] = (double)pz_saturated(c);
+    return u_a;
+}
 """
+SIL_RECORD = ("r", "x_m", "u", "h_hat", "phi0", "phi1", "phi2", "saturated")
+"""What ``pz_sil_step`` leaves in its ``rec`` argument, in order."""
 
 
 _D = ctypes.POINTER(ctypes.c_double)
+
+
+def _library(d: Path, compiler: str | None) -> Path:
+    """Compile the controller of ``d`` with the shim into a library named by their contents.
+
+    A process cannot load a changed library again under the same name (``dlopen`` hands back
+    the one it has), so the name carries a hash of the sources: exporting another
+    configuration into the same folder gives a library of another name. Older libraries of
+    the folder are removed first (a loaded one stays mapped until its process ends).
+    """
+    shim = d / "pz_sil_shim.c"
+    shim.write_text(_SHIM)
+    sources = [d / "piezoscan_ctrl.c", shim]
+    digest = hashlib.sha256()
+    for path in (d / "piezoscan_ctrl.h", *sources):
+        try:
+            digest.update(path.read_bytes())
+        except OSError as exc:
+            raise CompileError(f"cannot read {path}: {exc.strerror or exc}") from None
+    digest.update("\0".join([compiler or "", *STRICT_FLAGS]).encode())
+    lib_path = d / f"libpz_ctrl_{digest.hexdigest()[:16]}.so"
+    if not lib_path.exists():
+        for old in d.glob("libpz_ctrl*.so"):
+            old.unlink(missing_ok=True)
+        compile_c(sources, lib_path, shared=True, compiler=compiler)
+    return lib_path
+
+
+def _declare(lib: ctypes.CDLL) -> None:
+    """The argument and result types of the interface and of the shim."""
+    vp, dbl = ctypes.c_void_p, ctypes.c_double
+    lib.pz_sil_sizeof.restype = ctypes.c_size_t
+    lib.pz_init.argtypes = [vp]
+    lib.pz_step.argtypes = [vp, dbl, dbl]
+    lib.pz_step.restype = dbl
+    lib.pz_get_gains.argtypes = [vp, _D]
+    lib.pz_set_gains.argtypes = [vp, _D]
+    lib.pz_saturated.argtypes = [vp]
+    lib.pz_saturated.restype = ctypes.c_int
+    lib.pz_sil_replay.argtypes = [vp, ctypes.c_long, _D, _D, _D, _D]
+    lib.pz_sil_last.argtypes = [vp, _D]
+    lib.pz_sil_step.argtypes = [vp, dbl, dbl, _D]
+    lib.pz_sil_step.restype = dbl
 
 
 class CompiledController:
@@ -83,28 +153,30 @@ class CompiledController:
     ----------
     directory : path
         Where ``export_c`` wrote ``piezoscan_ctrl.h`` and ``piezoscan_ctrl.c``; the library
-        and a small shim (``pz_sil_shim.c``: the struct's size and a replay loop) go there too.
+        (``libpz_ctrl_<hash>.so``) and a small shim (``pz_sil_shim.c``: the struct's size, a
+        replay loop, the last outputs and a recording step for software in the loop) go there
+        too. The shim only reads the struct the header defines; the ``pz_*`` interface is
+        unchanged.
+    compiler : str, optional
+        The C compiler (default :func:`find_compiler`).
+
+    Attributes
+    ----------
+    memory : ndarray
+        The ``pz_ctrl`` struct's storage (float64 words, so 8-byte aligned); a numba kernel
+        passes ``memory.ctypes`` where C expects ``pz_ctrl *``.
+    sil_step : ctypes function
+        ``double pz_sil_step(pz_ctrl *c, double x_d, double y, double rec[8])``: ``pz_step``,
+        then :data:`SIL_RECORD` in ``rec``; callable from numba's nopython mode.
     """
 
     def __init__(self, directory: str | Path, compiler: str | None = None) -> None:
-        d = Path(directory)
-        shim = d / "pz_sil_shim.c"
-        shim.write_text(_SHIM)
-        lib_path = compile_c([d / "piezoscan_ctrl.c", shim], d / "libpz_ctrl.so", shared=True,
-                             compiler=compiler)
-        lib = ctypes.CDLL(str(lib_path.resolve()))
-        lib.pz_sil_sizeof.restype = ctypes.c_size_t
-        lib.pz_init.argtypes = [ctypes.c_void_p]
-        lib.pz_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
-        lib.pz_step.restype = ctypes.c_double
-        lib.pz_get_gains.argtypes = [ctypes.c_void_p, _D]
-        lib.pz_set_gains.argtypes = [ctypes.c_void_p, _D]
-        lib.pz_saturated.argtypes = [ctypes.c_void_p]
-        lib.pz_saturated.restype = ctypes.c_int
-        lib.pz_sil_replay.argtypes = [ctypes.c_void_p, ctypes.c_long, _D, _D, _D, _D]
+        lib = ctypes.CDLL(str(_library(Path(directory), compiler).resolve()))
+        _declare(lib)
         self.lib = lib
-        self._struct = ctypes.create_string_buffer(lib.pz_sil_sizeof())
-        self.handle = ctypes.cast(self._struct, ctypes.c_void_p)
+        self.sil_step = lib.pz_sil_step
+        self.memory = np.zeros(-(-int(lib.pz_sil_sizeof()) // 8))
+        self.handle = ctypes.c_void_p(self.memory.ctypes.data)
         self.init()
 
     def init(self) -> None:
@@ -118,6 +190,12 @@ class CompiledController:
     def saturated(self) -> bool:
         """``pz_saturated`` of the last step."""
         return bool(self.lib.pz_saturated(self.handle))
+
+    def last(self) -> np.ndarray:
+        """r (V), x_m (m), u (V) of the last step (``c->last``) and h_hat (m, ``c->s_obs[0]``)."""
+        out = np.zeros(4)
+        self.lib.pz_sil_last(self.handle, out.ctypes.data_as(_D))
+        return out
 
     def gains(self) -> np.ndarray:
         """``pz_get_gains``: (phi0, phi1, phi2)."""
@@ -146,4 +224,5 @@ class CompiledController:
         return u_a, sat
 
 
-__all__ = ["CompileError", "CompiledController", "STRICT_FLAGS", "compile_c", "find_compiler"]
+__all__ = ["CompileError", "CompiledController", "SIL_RECORD", "STRICT_FLAGS", "compile_c",
+           "find_compiler"]

@@ -1,0 +1,297 @@
+"""Speed of the exported C controller (issue 8): pz_step against ControllerChain.step.
+
+Run from the repository root::
+
+    python benchmarks/bench_export.py            # about 30 s
+    python benchmarks/bench_export.py --quick    # about 10 s, fewer calls and repeats
+    python benchmarks/bench_export.py --json export.json
+
+The configuration is the library default (ZVD shaper, RMRAC, linearizer and observer, 16-bit
+DAC, 50 kHz), exported with :func:`piezoscan.export.export_c` into a temporary folder and
+compiled with the system compiler (``-O2``, the strict flags). The inputs are a closed-loop
+record of it (x_d a 10 Hz sine from 1 to 21 um, y the simulated measurement), so the
+controller takes its real branches. Measured in the same run, each over several repeats
+(CPU time of this thread, ``time.thread_time``; min / median / max of the repeats):
+
+- ``ControllerChain.step``: the numba controller side, one call per sample from Python;
+- ``CompiledController.step``: ``pz_step`` through ctypes, one call per sample from Python;
+- ``pz_step`` in C: ``CompiledController.replay`` (one ctypes call runs the whole record),
+  time / samples, in double and in float;
+- ``pz_selftest``'s own figure: median of a million ``pz_step`` calls timed one by one with
+  ``clock_gettime`` (wall clock, the two clock reads included), one run of the program per
+  repeat;
+- software in the loop (:func:`piezoscan.export.sil.sil_loop`: numba kernel, one ctypes call
+  a sample, the plant) and ``simulate``, per sample.
+
+ratio = median time of ``ControllerChain.step`` / median time of the row. If the export has
+the real-time runner (``pz_rt_main.c``, ``pz_io_sim.c``; ``make pz_rt_sim``), it is built and
+run for ``--rt-seconds`` (default 1 s) in real time and its latency figures are reported.
+Nothing here is asserted by a test; ``tests/test_bench_export.py`` checks the table builder on
+fake numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+_HERE = Path(__file__).resolve().parent
+try:  # an installed piezoscan, else the source tree next to this file
+    import piezoscan  # noqa: F401
+except ImportError:  # pragma: no cover - depends on the environment
+    sys.path.insert(0, str(_HERE.parent / "src"))
+
+from piezoscan import references  # noqa: E402
+from piezoscan.chain import ControllerChain  # noqa: E402
+from piezoscan.export.c_build import CompiledController, compile_c, find_compiler  # noqa: E402
+from piezoscan.export.c_export import export_c  # noqa: E402
+from piezoscan.export.sil import sil_loop  # noqa: E402
+from piezoscan.loop import LoopConfig, simulate  # noqa: E402
+
+RT_SOURCES = ("pz_rt_main.c", "pz_io_sim.c", "piezoscan_ctrl.c")
+"""The real-time runner with the simulated plant, when the export has it."""
+CHAIN = "ControllerChain.step (numba, one Python call a sample)"
+ROWS = (
+    CHAIN,
+    "CompiledController.step (pz_step via ctypes, one Python call a sample)",
+    "pz_step in C, double (replay: one ctypes call for the record)",
+    "pz_step in C, float (replay)",
+    "pz_step in C, pz_selftest (clock_gettime per call, median)",
+    "software in the loop, per sample (sil_loop)",
+    "simulate, per sample",
+)
+"""The rows of the table, in order (keys of the measured times)."""
+
+
+def stats(samples: list[float]) -> dict[str, float]:
+    """min / median / max of per-call times (s)."""
+    return {"min": min(samples), "median": statistics.median(samples), "max": max(samples)}
+
+
+def repeat_cpu(fn: Callable[[], object], calls: int, repeats: int) -> dict[str, float]:
+    """Thread CPU time per call (s) of ``fn`` (which makes ``calls`` calls), over ``repeats``."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.thread_time()
+        fn()
+        out.append((time.thread_time() - t0) / calls)
+    return stats(out)
+
+
+def closed_loop_record(config: LoopConfig, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(x_d, y) of a closed-loop run: a 10 Hz sine from 1 to 21 um and its measurement, m."""
+    t = np.arange(n) * config.sample_time
+    x_d = references.sine(t, 10.0, 1e-6, 21e-6)
+    return x_d, simulate(config, x_d).y
+
+
+def per_call_loop(step: Callable[[float, float], float], x_d: list, y: list,
+                  reset: Callable[[], None]) -> Callable[[], None]:
+    """A function calling ``step`` once a sample over the record (after ``reset``)."""
+    def run() -> None:
+        reset()
+        for k in range(len(x_d)):
+            step(x_d[k], y[k])
+    return run
+
+
+def selftest_figures(folder: Path, repeats: int) -> dict[str, float] | None:
+    """Build ``pz_selftest`` and run it ``repeats`` times: its median and worst ns per call."""
+    exe = compile_c([folder / "pz_selftest.c", folder / "piezoscan_ctrl.c"],
+                    folder / "pz_selftest")
+    medians, worst = [], []
+    for _ in range(repeats):
+        out = subprocess.run([str(exe)], capture_output=True, text=True, check=False).stdout
+        m = re.search(r"median (\d+) ns, worst (\d+) ns", out)
+        if m is None:
+            return None
+        medians.append(float(m.group(1)) * 1e-9)
+        worst.append(float(m.group(2)) * 1e-9)
+    return {**stats(medians), "worst_call": max(worst)}
+
+
+def realtime_figures(folder: Path, seconds: float) -> dict | None:
+    """Build and run the real-time runner with the simulated plant; its figures, or None."""
+    if not all((folder / name).is_file() for name in RT_SOURCES):
+        return None
+    exe = compile_c([folder / name for name in RT_SOURCES], folder / "pz_rt_sim")
+    proc = subprocess.run([str(exe), "--seconds", f"{seconds:g}"], capture_output=True,
+                          text=True, check=False, timeout=60 + 10 * seconds)
+    return {"returncode": proc.returncode, **parse_runner(proc.stdout),
+            "output": proc.stdout.strip().splitlines(), "stderr": proc.stderr.strip()}
+
+
+_QUANTITY = r"([\d.e+-]+) (ns|us|ms)"
+_SCALE = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3}
+
+
+def parse_runner(text: str) -> dict:
+    """The runner's figures from its output: latency and step (s), overruns, samples."""
+    out: dict = {}
+    for key, label in (("latency", "wake-up latency"), ("step", "step")):
+        m = re.search(rf"^{label}[^:]*: median {_QUANTITY}, 99\.9 % {_QUANTITY}, "
+                      rf"max {_QUANTITY}", text, re.M)
+        if m:
+            v = [float(m.group(i)) * _SCALE[m.group(i + 1)] for i in (1, 3, 5)]
+            out[key] = {"median": v[0], "p999": v[1], "max": v[2]}
+    m = re.search(r"overruns[^:]*: (\d+) of (\d+)", text)
+    if m:
+        out["overruns"], out["samples"] = int(m.group(1)), int(m.group(2))
+    return out
+
+
+def measure(quick: bool = False, rt_seconds: float = 1.0, log=print) -> dict:
+    """Every figure of the benchmark (times in s per call)."""
+    config = LoopConfig()
+    n_calls = 20_000 if quick else 100_000
+    n_replay = 100_000 if quick else 500_000
+    repeats = 5 if quick else 15
+    x_d, y = closed_loop_record(config, n_replay)
+    xs, ys = x_d[:n_calls].tolist(), y[:n_calls].tolist()
+    res: dict = {"calls": n_calls, "replay_samples": n_replay, "repeats": repeats}
+    with tempfile.TemporaryDirectory(prefix="piezoscan_bench_export_") as tmp:
+        folders = {p: Path(tmp) / p for p in ("double", "float")}
+        for precision, folder in folders.items():
+            export_c(config, folder, precision, desired=x_d[:50_000])  # 1 s for the runner
+        c = CompiledController(folders["double"])
+        cf = CompiledController(folders["float"])
+        chain = ControllerChain(config)
+        log("warming up...")
+        chain.step(0.0, 0.0)
+        sil_loop(c, config, x_d[:1000])
+        times = {}
+        log(f"per-call loops from Python, {n_calls} calls x {repeats}...")
+        times[ROWS[0]] = repeat_cpu(per_call_loop(chain.step, xs, ys, chain.reset), n_calls,
+                                    repeats)
+        times[ROWS[1]] = repeat_cpu(per_call_loop(c.step, xs, ys, c.init), n_calls, repeats)
+        log(f"replay in C, {n_replay} samples x {repeats}...")
+        for row, ctl in ((ROWS[2], c), (ROWS[3], cf)):
+            times[row] = repeat_cpu(lambda ctl=ctl: (ctl.init(), ctl.replay(x_d, y)), n_replay,
+                                    repeats)
+        log(f"pz_selftest x {min(repeats, 5)}...")
+        st = selftest_figures(folders["double"], min(repeats, 5))
+        if st is not None:
+            times[ROWS[4]] = st
+        log(f"closed loops, {n_replay} samples x {repeats}...")
+        times[ROWS[5]] = repeat_cpu(lambda: sil_loop(c, config, x_d), n_replay, repeats)
+        times[ROWS[6]] = repeat_cpu(lambda: simulate(config, x_d), n_replay, repeats)
+        res["times"] = times
+        if rt_seconds > 0:
+            log(f"real-time runner (pz_rt_sim), {rt_seconds:g} s...")
+            res["realtime"] = realtime_figures(folders["double"], rt_seconds)
+    return res
+
+
+def table(res: dict) -> list[dict]:
+    """Rows of the report: name, min / median / max us per call, ratio to the chain's median.
+
+    ``ratio`` is (median of ``ControllerChain.step``) / (median of the row): how many times
+    faster than the numba chain called from Python the row is.
+    """
+    times = res["times"]
+    ref = times[CHAIN]["median"]
+    rows = []
+    for name in ROWS:
+        if name not in times:
+            continue
+        t = times[name]
+        rows.append({"name": name, "min_us": t["min"] * 1e6, "median_us": t["median"] * 1e6,
+                     "max_us": t["max"] * 1e6, "ratio": ref / t["median"]})
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """The rows as a Markdown table."""
+    lines = ["| what | min us | median us | max us | ratio |", "|---|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['name']} | {r['min_us']:.3g} | {r['median_us']:.3g} | "
+                     f"{r['max_us']:.3g} | {r['ratio']:.3g} |")
+    return "\n".join(lines)
+
+
+def format_realtime(rt: dict | None) -> str:
+    """The real-time runner's figures as Markdown lines (or why there are none)."""
+    if rt is None:
+        return "real-time runner: not in this export (no pz_rt_main.c / pz_io_sim.c)"
+    lines = []
+    for key, label in (("latency", "wake-up latency"), ("step", "step (sensor, pz_step, DAC)")):
+        if key in rt:
+            v = rt[key]
+            lines.append(f"- {label}: median {v['median'] * 1e6:.3g} us, 99.9 % "
+                         f"{v['p999'] * 1e6:.3g} us, max {v['max'] * 1e6:.3g} us")
+    if "overruns" in rt:
+        lines.append(f"- overruns: {rt['overruns']} of {rt['samples']} samples")
+    if not lines or rt.get("returncode"):
+        lines.append(f"- runner output (exit {rt.get('returncode')}): "
+                     + " / ".join(rt.get("output", [])) + (" " + rt.get("stderr", "")))
+    return "\n".join(lines)
+
+
+def machine() -> dict:
+    """CPU, core count, versions, compiler and date of the run."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cc = find_compiler()
+    version = None
+    if cc is not None:
+        proc = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False)
+        version = proc.stdout.splitlines()[0] if proc.stdout else None
+    import numba
+
+    return {"cpu": cpu, "nproc": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__, "cc": version,
+            "date": datetime.date.today().isoformat(),
+            "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: run the benchmark, print the tables, optionally write JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer calls and repeats")
+    parser.add_argument("--rt-seconds", type=float, default=1.0, metavar="S",
+                        help="seconds of the real-time runner (0: skip it)")
+    parser.add_argument("--json", metavar="FILE", help="write every number to FILE")
+    args = parser.parse_args(argv)
+    if find_compiler() is None:
+        print("bench_export: no C compiler (cc, gcc, clang or $CC): nothing to time")
+        return 1
+    info = machine()
+    print(f"machine: {info['cpu']}, {info['nproc']} cores; python {info['python']}, numba "
+          f"{info['numba']}; {info['cc']}; {info['date']}; load {info['load_average_1min']}")
+    res = measure(quick=args.quick, rt_seconds=args.rt_seconds)
+    rows = table(res)
+    print()
+    print(format_table(rows))
+    print("times per call (CPU time of the thread; pz_selftest: its own wall clock), "
+          f"{res['repeats']} repeats; ratio = median of ControllerChain.step / median of the row")
+    if "realtime" in res:
+        print()
+        print(format_realtime(res["realtime"]))
+    if args.json:
+        doc = {"machine": info, "quick": args.quick, "results": res, "table": rows}
+        Path(args.json).write_text(json.dumps(doc, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""Software in the loop: the compiled C controller in closed loop with the simulated plant
+gives simulate()'s run (double: every recorded signal bit for bit, so the same MACE and the
+same final gains); float stays within 10 % of double's MACE."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from loop_cases import CASES, FS, N, _x_d
+
+from piezoscan.export.c_build import CompiledController, find_compiler
+from piezoscan.export.sil import NAN_SIGNALS, relative_difference, run_sil, sil_loop
+from piezoscan.loop import SIGNALS
+from piezoscan.metrics import mace
+
+pytestmark = pytest.mark.skipif(find_compiler() is None,
+                                reason="no C compiler (cc, gcc, clang or $CC) on this machine")
+
+MAIN = ("rmrac", "pid", "open")
+SCORED = np.arange(N) >= int(0.005 * FS)  # after the first 5 ms
+
+
+def _desired(name: str) -> np.ndarray:
+    return _x_d("square" if "square" in name else "sine")
+
+
+def _recorded(res) -> np.ndarray:
+    """The signals the C run records (all but NAN_SIGNALS), as columns."""
+    return np.column_stack([getattr(res, s) for s in SIGNALS if s not in NAN_SIGNALS])
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_double_closed_loop_is_simulate_bit_for_bit(name):
+    run = run_sil(CASES[name], _desired(name))
+    np.testing.assert_array_equal(_recorded(run.sil), _recorded(run.python))
+    for key, rel in run.mace_relative_difference(SCORED).items():
+        assert rel <= 1e-9, key
+    assert run.mace_relative_difference() == {"true": 0.0, "measured": 0.0}
+    assert np.all(np.isnan(run.sil.e_hat))
+    assert run.directory is None and run.files == ()
+
+
+@pytest.mark.parametrize("name", MAIN)
+def test_double_mace_equals_simulate_mace(name):
+    run = run_sil(CASES[name], _desired(name))
+    for signal in ("x", "y"):
+        got = mace(getattr(run.sil, signal), run.sil.x_m, SCORED)
+        want = mace(getattr(run.python, signal), run.python.x_m, SCORED)
+        assert relative_difference(got, want) <= 1e-9
+        assert got == want
+
+
+def test_rmrac_gains_at_the_end_equal_simulate():
+    run = run_sil(CASES["rmrac"], _desired("rmrac"))
+    want = run.python.final_gains()
+    assert run.sil.final_gains() == want
+    np.testing.assert_array_equal(run.controller.gains(), want)
+    assert want[0] != 0.0  # the gains did adapt
+
+
+@pytest.mark.parametrize("name", MAIN)
+def test_float_mace_within_10_percent_of_double(name):
+    run = run_sil(CASES[name], _desired(name), precision="float")
+    assert run.precision == "float"
+    for key, rel in run.mace_relative_difference(SCORED).items():
+        assert rel <= 0.10, f"{key}: float MACE {rel:.1%} from double's"
+    assert not np.array_equal(run.sil.u_a, run.python.u_a)  # it did run in float
+
+
+def test_disturbance_reaches_both_runs():
+    cfg = CASES["pid"]
+    f = np.where(np.arange(N) > N // 2, 1e-7, 0.0)
+    run = run_sil(cfg, _desired("pid"), disturbance=f)
+    np.testing.assert_array_equal(run.sil.x, run.python.x)
+    assert not np.array_equal(run.python.x, run_sil(cfg, _desired("pid")).python.x)
+
+
+def test_export_folder_is_kept_and_a_new_export_there_is_loaded(tmp_path):
+    out = tmp_path / "sil"
+    first = run_sil(CASES["rmrac"], _desired("rmrac"), out_dir=out)
+    assert first.directory == out
+    assert {p.name for p in first.files} >= {"piezoscan_ctrl.c", "piezoscan_ctrl.h", "Makefile"}
+    assert all(Path(p).is_file() for p in first.files)
+    # Another controller into the same folder, same process: its code runs, not the first's.
+    second = run_sil(CASES["pid"], _desired("pid"), out_dir=out)
+    np.testing.assert_array_equal(second.sil.u_a, second.python.u_a)
+    assert len(list(out.glob("libpz_ctrl*.so"))) == 1
+
+
+def test_sil_loop_starts_from_rest_each_time(tmp_path):
+    run = run_sil(CASES["rmrac"], _desired("rmrac"), out_dir=tmp_path)
+    c = CompiledController(tmp_path)
+    a = sil_loop(c, CASES["rmrac"], _desired("rmrac"))
+    b = sil_loop(c, CASES["rmrac"], _desired("rmrac"))
+    np.testing.assert_array_equal(_recorded(a), _recorded(b))
+    np.testing.assert_array_equal(_recorded(a), _recorded(run.sil))
+
+
+def test_bad_record_is_a_value_error():
+    with pytest.raises(ValueError, match="x_d"):
+        run_sil(CASES["open"], np.array([1e-6]))
+
+
+def test_relative_difference():
+    assert relative_difference(0.0, 0.0) == 0.0
+    assert relative_difference(1.1, 1.0) == pytest.approx(0.1)
+    assert relative_difference(1.0, 0.0) == float("inf")
