@@ -20,6 +20,7 @@ compiled code.
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -35,6 +36,7 @@ from .control.pid import PIDParams
 from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
 from .hysteresis import BoucWenParams, actuator_drive
+from .recording import BLOCK_SAMPLES, Recorder, record_names
 from .shaping import DIGITIZE_METHODS, SHAPERS, InputShaper, design, digitize
 from .stage import (
     AmplifierParams,
@@ -284,6 +286,8 @@ class LoopResult:
     e_hat: np.ndarray
     saturated: np.ndarray
     config: LoopConfig | None = None
+    gains: tuple[float, float, float] | None = None
+    scores: dict | None = None
 
     def as_array(self) -> np.ndarray:
         """All signals as columns (n x len(SIGNALS)), in the order of :data:`SIGNALS`."""
@@ -291,6 +295,8 @@ class LoopResult:
 
     def final_gains(self) -> tuple[float, float, float]:
         """RMRAC gains at the end of the run."""
+        if self.gains is not None:
+            return self.gains
         return float(self.phi0[-1]), float(self.phi1[-1]), float(self.phi2[-1])
 
     def to_npz(self, path: str | Path) -> Path:
@@ -316,6 +322,10 @@ def simulate(
     config: LoopConfig,
     x_d: np.ndarray,
     disturbance: np.ndarray | None = None,
+    *,
+    record: str | Sequence[str] = "all",
+    stream_to: str | Path | None = None,
+    mask: np.ndarray | None = None,
 ) -> LoopResult:
     """Simulate one axis following desired displacement ``x_d`` (m), one sample per period.
 
@@ -327,20 +337,68 @@ def simulate(
         Desired displacement at the control rate, m (1-D, at least 2 samples, finite).
     disturbance : ndarray, optional
         Disturbance f at each sample (same length), in the units of the stage's b1.
+    record : "all", "none" or list of str
+        Signals to keep (names of :data:`SIGNALS`); the others are empty arrays. ``"none"``
+        keeps only what ``mask`` scores and the final gains, in memory that does not grow with
+        the run.
+    stream_to : path, optional
+        Write the kept signals to ``<signal>.npy`` files in this folder as the run goes; the
+        result's signals are memory maps of them.
+    mask : ndarray of bool, optional
+        Samples to score: the result's ``scores`` are then
+        :func:`piezoscan.run_metrics.scores` of the run, reduced as it goes.
 
     Returns
     -------
     LoopResult
-        Every signal of the run. The same configuration (seed included) gives the same
-        result, bit for bit.
+        The run's signals (views of one array, not copies). The same configuration (seed
+        included) gives the same result, bit for bit, whatever is recorded.
     """
-    x_d, f = check_record(x_d, disturbance)
+    from .run_metrics import N_ACC, accumulate_into, scores_from_accumulator
+
+    x_d = check_desired(x_d)
+    f = None if disturbance is None else check_disturbance(disturbance, x_d)
     n = x_d.shape[0]
+    m = None if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
+    if m is not None and m.shape != x_d.shape:
+        raise ValueError(f"mask has shape {m.shape}, expected {x_d.shape}")
+    names = record_names(record, SIGNAL_COLUMNS)
+    rec = Recorder(n, names, SIGNAL_COLUMNS, stream_to)
     chain = ControllerChain(config)
-    noise = config.sensor.noise(n)
-    out = np.zeros((n, N_OUT))
-    run_kernel(x_d, f, noise, config.sample_time, chain.arrays, plant_arrays(config), out)
-    return result_from_output(config, x_d, out)
+    plant = plant_arrays(config)
+    rng = np.random.default_rng(config.sensor.seed)  # the stream of SensorParams.noise
+    acc = np.zeros(N_ACC)
+    c = SIGNAL_COLUMNS
+    no_force = np.zeros(min(n, BLOCK_SAMPLES))
+    for k0 in range(0, n, BLOCK_SAMPLES):
+        b = min(BLOCK_SAMPLES, n - k0)
+        noise = rng.standard_normal(b) * config.sensor.noise_rms
+        out = rec.block(k0, b)
+        fb = no_force[:b] if f is None else f[k0:k0 + b]
+        run_kernel(x_d[k0:k0 + b], fb, noise, config.sample_time, chain.arrays, plant, out)
+        if m is not None:
+            accumulate_into(acc, x_d[k0:k0 + b], out[:, c["x_m"]], out[:, c["x"]],
+                            out[:, c["y"]], out[:, c["saturated"]], m[k0:k0 + b])
+        rec.keep(k0, out)
+    gains = tuple(float(g) for g in chain.controller.gains)
+    signals = rec.close()
+    empty = np.empty(0)
+    keep_time = bool(names) or record != "none"
+    result = LoopResult(
+        t=time_axis(n, config.sample_time) if keep_time else empty, x_d=x_d, config=config,
+        **{name: signals.get(name, empty) for name in SIGNAL_COLUMNS}, gains=gains,
+    )
+    if m is not None:
+        result.scores = scores_from_accumulator(
+            acc, gains if config.controller == "rmrac" else None)
+    return result
+
+
+def time_axis(n: int, dt: float) -> np.ndarray:
+    """Sample times k dt, s (built in place: one array of n floats)."""
+    t = np.arange(n, dtype=float)
+    t *= dt
+    return t
 
 
 def check_record(
@@ -351,24 +409,35 @@ def check_record(
     ``x_d`` must be 1-D with at least 2 finite samples; ``disturbance`` (zeros when None) finite
     and of the same shape.
     """
+    x_d = check_desired(x_d)
+    if disturbance is None:
+        return x_d, np.zeros(x_d.shape[0])
+    return x_d, check_disturbance(disturbance, x_d)
+
+
+def check_desired(x_d: np.ndarray) -> np.ndarray:
+    """``x_d`` as a contiguous float array: 1-D, at least 2 samples, finite."""
     x_d = np.ascontiguousarray(x_d, dtype=float)
     if x_d.ndim != 1 or x_d.shape[0] < 2:
         raise ValueError(f"x_d must be a 1-D array of at least 2 samples, got shape {x_d.shape}")
     if not np.all(np.isfinite(x_d)):
         raise ValueError("x_d contains NaN or infinite values")
-    if disturbance is None:
-        return x_d, np.zeros(x_d.shape[0])
+    return x_d
+
+
+def check_disturbance(disturbance: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+    """The disturbance as a contiguous float array, finite and of the shape of ``x_d``."""
     f = np.ascontiguousarray(disturbance, dtype=float)
     if f.shape != x_d.shape or not np.all(np.isfinite(f)):
         raise ValueError("disturbance must be finite and have the shape of x_d")
-    return x_d, f
+    return f
 
 
 def result_from_output(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> LoopResult:
     """The :class:`LoopResult` of a kernel's output array (n x N_OUT) for desired ``x_d``."""
-    t = np.arange(x_d.shape[0]) * config.sample_time
-    cols = {name: out[:, i].copy() for name, i in SIGNAL_COLUMNS.items()}
-    return LoopResult(t=t, x_d=np.array(x_d, dtype=float), config=config, **cols)
+    t = time_axis(x_d.shape[0], config.sample_time)
+    cols = {name: np.ascontiguousarray(out[:, i]) for name, i in SIGNAL_COLUMNS.items()}
+    return LoopResult(t=t, x_d=np.asarray(x_d, dtype=float), config=config, **cols)
 
 
 def shaper_for(config: LoopConfig) -> InputShaper:

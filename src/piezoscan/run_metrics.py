@@ -50,11 +50,16 @@ def accumulate(acc, x_d: float, x_m: float, x: float, y: float, saturated: bool,
 
 
 @njit(cache=True)
+def accumulate_into(acc, x_d, x_m, x, y, saturated, mask) -> None:
+    """Add the samples of a record (or a block of one) to the accumulator ``acc``."""
+    for k in range(x_d.shape[0]):
+        accumulate(acc, x_d[k], x_m[k], x[k], y[k], saturated[k] > 0.5, mask[k])
+
+
 def accumulate_record(x_d, x_m, x, y, saturated, mask) -> np.ndarray:
     """The accumulator of a recorded run (arrays of one sample per control period)."""
     acc = np.zeros(N_ACC)
-    for k in range(x_d.shape[0]):
-        accumulate(acc, x_d[k], x_m[k], x[k], y[k], saturated[k] > 0.5, mask[k])
+    accumulate_into(acc, x_d, x_m, x, y, saturated, mask)
     return acc
 
 
@@ -117,5 +122,5 @@ def flatten(scores_: dict[str, Any]) -> dict[str, float]:
     return out
 
 
-__all__ = ["METRIC_COLUMNS", "N_ACC", "accumulate", "accumulate_record", "flatten", "scores",
-           "scores_from_accumulator"]
+__all__ = ["METRIC_COLUMNS", "N_ACC", "accumulate", "accumulate_into", "accumulate_record",
+           "flatten", "scores", "scores_from_accumulator"]
