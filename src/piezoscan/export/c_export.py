@@ -9,25 +9,46 @@ import numpy as np
 from ..chain import ControllerChain
 from ..control.registry import CONTROLLER_NAMES
 from ..loop import LoopConfig
-from . import c_selftest
+from . import c_runner, c_selftest
 from .c_controller import CONTROLLER_FUNCTIONS, HEADER_NAME, SOURCE_NAME, generate_controller
 from .c_source import PRECISIONS
 
-MAKEFILE = """# Build the piezoscan controller's self-test with plain cc: `make selftest`.
+MAKEFILE = """# The piezoscan controller: its self-test and its real-time runner, with plain cc.
+#   make selftest                replay the recorded vectors through pz_step, time it
+#   make pz_rt_sim               the runner with the simulated plant (pz_io_sim.c)
+#   ./pz_rt_sim --seconds 1      real time; --no-sleep --record run.csv: as fast as it goes
+#   make pz_rt IO=pz_io_mydaq.c IO_LIBS=-lmydaq    the runner with your DAQ's pz_io.h
+# SIM_DEFS=-DPZ_SIM_NOISE_RMS=0 builds the simulated plant without sensor noise. IO_CFLAGS
+# goes to the pz_rt build (e.g. -I for the DAQ library's headers); if those headers do not
+# pass -pedantic -Werror, set CFLAGS too (e.g. CFLAGS="-std=gnu99 -O2 -Wall").
+# Old glibc (< 2.17) needs IO_LIBS=-lrt for clock_nanosleep.
 CC ?= cc
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 LDLIBS = -lm
+IO =
+IO_CFLAGS =
+IO_LIBS =
+SIM_DEFS =
+CTRL = piezoscan_ctrl.c piezoscan_ctrl.h
+RT = pz_rt_main.c pz_io.h pz_trajectory.h
 
-all: pz_selftest
+all: pz_selftest pz_rt_sim
 
-pz_selftest: pz_selftest.c piezoscan_ctrl.c piezoscan_ctrl.h pz_vectors.h
+pz_selftest: pz_selftest.c $(CTRL) pz_vectors.h
 \t$(CC) $(CFLAGS) -o $@ pz_selftest.c piezoscan_ctrl.c $(LDLIBS)
 
 selftest: pz_selftest
 \t./pz_selftest
 
+pz_rt_sim: $(RT) pz_io_sim.c $(CTRL)
+\t$(CC) $(CFLAGS) $(SIM_DEFS) -o $@ pz_rt_main.c pz_io_sim.c piezoscan_ctrl.c $(LDLIBS)
+
+pz_rt: $(RT) $(IO) $(CTRL)
+\t@test -n "$(IO)" || { echo "make pz_rt IO=pz_io_<daq>.c: name your pz_io.h file"; exit 1; }
+\t$(CC) $(CFLAGS) $(IO_CFLAGS) -o $@ pz_rt_main.c $(IO) piezoscan_ctrl.c $(IO_LIBS) $(LDLIBS)
+
 clean:
-\trm -f pz_selftest
+\trm -f pz_selftest pz_rt_sim pz_rt
 
 .PHONY: all selftest clean
 """
@@ -70,7 +91,7 @@ def export_c(
     desired: np.ndarray | None = None,
     origin: str = "a LoopConfig",
 ) -> list[Path]:
-    """Write the controller side of ``config`` as C99, with its self-test and a Makefile.
+    """Write the controller side of ``config`` as C99, its self-test, a runner and a Makefile.
 
     Parameters
     ----------
@@ -81,7 +102,8 @@ def export_c(
     precision : {"double", "float"}
         Arithmetic of the generated controller (its interface stays ``double``).
     desired : ndarray, optional
-        The scenario's desired displacement (m): the self-test's vectors start with it.
+        The scenario's desired displacement (m): the self-test's vectors start with it, and
+        the runner plays all of it (default: the self-test's tracking part).
     origin : str
         What the code was generated from (written in its header comment).
 
@@ -89,7 +111,10 @@ def export_c(
     -------
     list of Path
         The files written: ``piezoscan_ctrl.h``, ``piezoscan_ctrl.c``, ``pz_vectors.h``,
-        ``pz_selftest.c`` and ``Makefile``.
+        ``pz_selftest.c``; the real-time runner ``pz_rt_main.c`` with its I/O ``pz_io.h``,
+        the simulated plant ``pz_io_sim.c`` and the trajectory ``pz_trajectory.h``
+        (:mod:`.c_runner`); and ``Makefile`` (``make selftest``, ``make pz_rt_sim``,
+        ``make pz_rt IO=pz_io_<daq>.c``).
 
     Raises
     ------
@@ -106,6 +131,7 @@ def export_c(
         c_selftest.VECTORS_NAME: c_selftest.vectors_header(
             vectors, c_selftest.tolerance(config, precision)),
         c_selftest.SELFTEST_NAME: c_selftest.selftest_source(),
+        **c_runner.runner_files(config, precision, desired, origin),
         "Makefile": MAKEFILE,
     }
     return _write(Path(out_dir), files)
