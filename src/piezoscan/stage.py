@@ -12,6 +12,7 @@ first-order bandwidth, ADC quantisation and an optional one-sample delay.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -148,8 +149,13 @@ class StageParams:
         return A, B, C, D
 
     def discretize(self, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-        """Exact zero-order-hold discretisation: x[k+1] = Ad x[k] + Bd [v, f]."""
-        return zoh(*self.matrices()[:2], check_positive("sample_time", sample_time))
+        """Exact zero-order-hold discretisation: x[k+1] = Ad x[k] + Bd [v, f].
+
+        Cached per (stage, sample time): a sweep builds thousands of runs on a few stages, and
+        each ``expm`` costs about a millisecond. The arrays returned are fresh copies.
+        """
+        Ad, Bd = _discretized(self, check_positive("sample_time", sample_time))
+        return Ad.copy(), Bd.copy()
 
     def to_statespace(self):
         """The axis as a ``control.StateSpace`` with inputs ``v``, ``f`` and output ``x`` (m)."""
@@ -178,6 +184,11 @@ def modal_coefficients(wn: float, zeta: float, gain: float) -> dict[str, float]:
         :class:`StageParams` (which checks them).
     """
     return {"a0": wn * wn, "a1": 2.0 * zeta * wn, "b0": gain * wn * wn}
+
+
+@functools.lru_cache(maxsize=1024)
+def _discretized(stage: StageParams, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+    return zoh(*stage.matrices()[:2], sample_time)
 
 
 def zoh(A: np.ndarray, B: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
