@@ -73,7 +73,7 @@ TARGET_STEPS_PER_S = 1e6
 TARGET_VS_CONTROL = 200.0
 TARGET_VS_PYTHON = 20.0
 TARGET_VS_C = 2.0
-TARGET_STEP_US = 5.0
+TARGET_STEP_US = 0.5
 
 
 # ---------------------------------------------------------------------------------------------

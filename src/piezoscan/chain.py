@@ -18,7 +18,9 @@ objects and the packed step share one memory.
 Layout
 ------
 ``params`` starts with a header (``H_*``): the sample period, the command scale, the
-controller code, the linearizer switch, then the offsets in ``params`` of each block's
+controller code, the linearizer switch, where ``state`` starts in ``memory`` (the one vector
+that holds ``params`` then ``state``, what :meth:`ControllerChain.step` passes), then the
+offsets in ``params`` of each block's
 parameters (``H_PARAM_OFFSETS``: ``Adm``, ``Bdm``, ``p_obs``, ``amp_p``, ``cp``, ``taps``,
 end) and the offsets in ``state`` of each block's state (``H_STATE_OFFSETS``: ``s_ref``,
 ``s_obs``, ``cs``, ``shaper_buf``, end). ``state`` starts with the outputs of the last sample
@@ -46,8 +48,8 @@ PARAM_BLOCKS = ("Adm", "Bdm", "p_obs", "amp_p", "cp", "taps")
 STATE_BLOCKS = ("s_ref", "s_obs", "cs", "shaper_buf")
 """Blocks of ``state``, in order (each a :class:`ControllerArrays` field)."""
 
-H_DT, H_R_SCALE, H_MODE, H_LIN_ON = range(4)
-H_PARAM_OFFSETS = 4
+H_DT, H_R_SCALE, H_MODE, H_LIN_ON, H_STATE_START = range(5)
+H_PARAM_OFFSETS = 5
 """Index of the first of the len(PARAM_BLOCKS) + 1 offsets of the blocks in ``params``."""
 H_STATE_OFFSETS = H_PARAM_OFFSETS + len(PARAM_BLOCKS) + 1
 """Index of the first of the len(STATE_BLOCKS) + 1 offsets of the blocks in ``state``."""
@@ -137,6 +139,16 @@ def state_block(params, state, i):
 
 
 @njit(cache=True)
+def memory_chain_step(memory, x_d, y):
+    """:func:`packed_chain_step` on one vector holding ``params`` then ``state``.
+
+    The cheapest call from Python (one array to pass): :meth:`ControllerChain.step`.
+    """
+    start = int(memory[H_STATE_START])
+    return packed_chain_step(memory[:start], memory[start:], x_d, y)
+
+
+@njit(cache=True, inline="always")
 def packed_chain_step(params, state, x_d, y):
     """Controller side of one sample on the packed vectors; returns u_a (V).
 
@@ -217,8 +229,11 @@ class ControllerChain:
         header[H_LIN_ON] = 1.0 if config.linearize else 0.0
         header[H_PARAM_OFFSETS:H_STATE_OFFSETS] = poff
         header[H_STATE_OFFSETS:N_HEADER] = soff
-        self.params = np.concatenate([header, pflat])
-        self.state = np.concatenate([np.zeros(N_OUTPUTS), sflat])
+        header[H_STATE_START] = N_HEADER + pflat.shape[0]
+        self.memory = np.concatenate([header, pflat, np.zeros(N_OUTPUTS), sflat])
+        """``params`` then ``state`` in one vector (what :meth:`step` passes)."""
+        self.params = self.memory[: int(header[H_STATE_START])]
+        self.state = self.memory[int(header[H_STATE_START]):]
         self._rest = self.state.copy()
         views = {name: self.params[poff[i]:poff[i + 1]] for i, name in enumerate(PARAM_BLOCKS)}
         views |= {name: self.state[soff[i]:soff[i + 1]] for i, name in enumerate(STATE_BLOCKS)}
@@ -243,7 +258,7 @@ class ControllerChain:
 
     def step(self, x_d: float, y: float) -> float:
         """Applied voltage (V) for desired displacement ``x_d`` and measurement ``y`` (m)."""
-        return packed_chain_step(self.params, self.state, float(x_d), float(y))
+        return memory_chain_step(self.memory, x_d, y)
 
 
 __all__ = [
@@ -251,6 +266,7 @@ __all__ = [
     "ControllerChain",
     "chain_step",
     "packed_chain_step",
+    "memory_chain_step",
     "PARAM_BLOCKS",
     "STATE_BLOCKS",
 ]
