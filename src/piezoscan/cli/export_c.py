@@ -30,5 +30,6 @@ def run(args: argparse.Namespace) -> int:
     cfg = scenario.config
     print(f"exported {cfg.controller} ({precision}, shaper {cfg.shaper}, "
           f"{cfg.sample_rate_hz / 1e3:g} kHz) to {args.out}: " + ", ".join(p.name for p in files))
-    print(f"self-test: make -C {args.out} selftest")
+    print(f"self-test: make -C {args.out} selftest; the whole loop in C on the simulated plant: "
+          f"make -C {args.out} pz_rt_sim && {args.out}/pz_rt_sim --no-sleep")
     return 0
