@@ -4,6 +4,7 @@ same final gains); float stays within 10 % of double's MACE."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,9 +12,12 @@ import pytest
 from loop_cases import CASES, FS, N, _x_d
 
 from piezoscan.export.c_build import CompiledController, find_compiler
+from piezoscan.export.c_export import export_c
 from piezoscan.export.sil import NAN_SIGNALS, relative_difference, run_sil, sil_loop
+from piezoscan.io.scenario import example_path, load_scenario
 from piezoscan.loop import SIGNALS
 from piezoscan.metrics import mace
+from piezoscan.run_metrics import scores
 
 pytestmark = pytest.mark.skipif(find_compiler() is None,
                                 reason="no C compiler (cc, gcc, clang or $CC) on this machine")
@@ -107,3 +111,20 @@ def test_relative_difference():
     assert relative_difference(0.0, 0.0) == 0.0
     assert relative_difference(1.1, 1.0) == pytest.approx(0.1)
     assert relative_difference(1.0, 0.0) == float("inf")
+
+
+def test_float_with_the_sign_switch_tracks_like_double_over_noise_seeds(tmp_path):
+    """The example scenario (RMRAC, sgn robust term): float rounding moves where the robust
+    term flips, so one seed's MACE moves like a change of seed does (measured -12 % .. +20 %);
+    over 8 seeds the mean MACE is within 10 % of double's (measured +6 % over 12 seeds)."""
+    sc = load_scenario(example_path())
+    x_d, mask = sc.desired(), sc.score_mask(sc.time())
+    assert sc.config.rmrac.boundary_layer == 0.0
+    mean = {}
+    for precision in ("double", "float"):
+        export_c(sc.config, tmp_path / precision, precision, desired=x_d)
+        c = CompiledController(tmp_path / precision)
+        runs = [sil_loop(c, replace(sc.config, sensor=replace(sc.config.sensor, seed=s)), x_d)
+                for s in range(1, 9)]
+        mean[precision] = np.mean([scores(r, mask)["measured"]["mace_um"] for r in runs])
+    assert abs(mean["float"] / mean["double"] - 1.0) < 0.10
