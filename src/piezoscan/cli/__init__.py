@@ -22,6 +22,7 @@ from .. import __version__
 COMMANDS = {
     "reproduce": ("piezoscan.cli.reproduce", "run the paper's experiments and print Table I"),
     "simulate": ("piezoscan.cli.simulate", "run a scenario file (TOML) and write results"),
+    "sweep": ("piezoscan.cli.sweep", "run a parameter sweep / Monte Carlo of a scenario"),
     "excite": ("piezoscan.cli.excite", "write an excitation signal (CSV) to play on the rig"),
     "identify": ("piezoscan.cli.identify",
                  "fit actuator or stage to measured data, write a model file"),
