@@ -147,6 +147,7 @@ class DaskExecutor:
     """
 
     def __init__(self, scheduler: Any) -> None:
+        _import_distributed()  # before anything is written
         self.scheduler = scheduler
         self.threads = None
         self._client: Any = None
