@@ -19,6 +19,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write every number to FILE (default: DIR/reproduce.json)")
     parser.add_argument("--model", metavar="FILE",
                         help="take the actuator and stage from an identified model file (TOML)")
+    parser.add_argument("--seeds", type=int, metavar="N", default=None,
+                        help="also run Table I over N noise seeds (from the setup's seed, "
+                             "2016): mean ± sd in the table, the JSON and table1_seeds.png")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
 
 
@@ -39,16 +42,24 @@ def run(args: argparse.Namespace) -> int:
     json_path = Path(args.json) if args.json else out / "reproduce.json"
     if json_path.is_dir():
         raise ValueError(f"--json {json_path} is a folder; give a file name")
+    if args.seeds is not None and args.seeds < 2:
+        raise ValueError(f"--seeds {args.seeds}: allowed: an integer >= 2 (a mean and an sd)")
 
-    steps = 1 + len(paper.EXPERIMENTS) + 2
+    steps = 1 + len(paper.EXPERIMENTS) + 2 + (len(paper.EXPERIMENTS) if args.seeds else 0)
     bar = Progress(steps, enabled=not args.quiet)
     t0 = time.perf_counter()
     ol, table = paper.reproduce(setup, progress=bar.advance)
     rep = paper.report(setup, ol, table)
+    if args.seeds:
+        rep["table1_seeds"] = paper.table1_seeds(setup, args.seeds, progress=bar.advance)
     rep["elapsed_s"] = time.perf_counter() - t0
 
     bar.advance("figures")
     figures = plots.paper_figures(setup.actuator.kv, ol, table, rep)
+    if args.seeds:
+        from ..plots.sweep import table1_seeds
+
+        figures["table1_seeds.png"] = table1_seeds(rep)
     rep["figures"] = [str(p) for p in plots.save_figures(figures, out)]
     bar.advance("report")
     json_path.parent.mkdir(parents=True, exist_ok=True)
@@ -56,6 +67,9 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
 
     print(paper.format_table1(rep))
+    if args.seeds:
+        print()
+        print(paper.format_table1_seeds(rep))
     olr = rep["open_loop"]
     print(
         f"open loop: 10 Hz loop width {olr['loop_width_pct']['raw']:.2f} % raw [paper 11.6 %], "
