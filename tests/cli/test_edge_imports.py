@@ -1,5 +1,6 @@
 """The command line's edge is light: building the parser and every ``--help`` imports no
-matplotlib, no scipy.signal, no numba and none of the compiled kernel modules."""
+matplotlib, no scipy.signal, no numba, no pandas, no dask and none of the compiled kernel
+modules."""
 
 from __future__ import annotations
 
@@ -27,7 +28,8 @@ HEAVY = ("matplotlib", "scipy.signal", "numba", "piezoscan.loop", "piezoscan.hys
          "piezoscan.stage", "piezoscan.shaping", "piezoscan.control.rmrac",
          "piezoscan.control.pid", "piezoscan.control.dispatch", "piezoscan.scan.platform",
          "piezoscan.scan.imaging", "piezoscan.scan.scanner", "piezoscan.io.scenario",
-         "piezoscan.identify.excitation")
+         "piezoscan.identify.excitation", "pandas", "pyarrow", "dask", "distributed",
+         "piezoscan.sweep.spec", "piezoscan.sweep.runner", "piezoscan.batch")
 
 
 def _modules_after_help() -> set[str]:
@@ -41,5 +43,6 @@ def _modules_after_help() -> set[str]:
 def test_parser_and_every_help_import_no_matplotlib_scipy_signal_numba_or_kernels():
     loaded = _modules_after_help()
     assert "piezoscan.cli.scan" in loaded  # the probe did build every command
+    assert "piezoscan.cli.sweep" in loaded
     for name in HEAVY:
         assert name not in loaded, name

@@ -1,0 +1,85 @@
+"""Executors: in this process, on 2 local processes and on a Dask cluster started here, a
+sweep writes the same bytes; a missing Dask is one line."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from piezoscan import sweep
+from piezoscan.sweep import executors
+from piezoscan.sweep.store import SweepError
+
+SPEC = """[sweep]
+scenario = "base.toml"
+seeds = 2
+chunk_runs = 3
+[grid]
+"controller.type" = ["rmrac", "pid"]
+"sensor.noise_rms_nm" = [1.0, 5.0]
+[random]
+draws = 2
+seed = 3
+method = "lhs"
+"observer.mismatch.A" = { uniform = [0.97, 1.03] }
+"""
+OUTPUTS = ("runs.parquet", "runs.csv", "summary.csv")
+
+
+def _bytes(out):
+    return {name: (out / name).read_bytes() for name in OUTPUTS}
+
+
+def test_serial_two_processes_and_a_dask_cluster_write_the_same_tables(write_spec, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    path = write_spec(SPEC)
+    serial = sweep.run(path, out=tmp_path / "serial", plots=False)
+    assert serial.executor == "serial" and serial.n_chunks == 6
+    procs = sweep.run(path, out=tmp_path / "procs", workers=2, plots=False)
+    assert procs.executor.startswith("2 worker processes") and procs.chunks_run == 6
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        by_address = sweep.run(path, out=tmp_path / "dask", scheduler=cluster.scheduler_address,
+                               plots=False)
+        with distributed.Client(cluster) as client:
+            by_client = sweep.run(path, out=tmp_path / "client", scheduler=client, plots=False)
+            assert client.status == "running"  # a client given is left open
+    assert by_client.chunks_run == 6
+    assert by_address.executor.startswith("Dask scheduler")
+    want = _bytes(tmp_path / "serial")
+    for name in ("procs", "dask", "client"):
+        assert _bytes(tmp_path / name) == want, name
+
+
+def test_without_dask_the_scheduler_option_is_one_line(write_spec, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    with pytest.raises(SweepError, match=r"pip install 'piezoscan\[dask\]'") as info:
+        sweep.run(write_spec(SPEC), out=tmp_path / "out", scheduler="tcp://127.0.0.1:1",
+                  plots=False)
+    assert "\n" not in str(info.value)
+
+
+def test_workers_and_scheduler_are_exclusive_and_workers_are_counted():
+    with pytest.raises(SweepError, match="not both"):
+        executors.make_executor(2, "tcp://h:8786")
+    with pytest.raises(SweepError, match=">= 1"):
+        executors.make_executor(0)
+    assert isinstance(executors.make_executor(1), executors.SerialExecutor)
+    ex = executors.make_executor(2)
+    assert ex.threads == max(1, executors.cores() // 2)
+
+
+def test_host_of_a_dask_address():
+    assert executors.host_of("tcp://10.0.0.5:34567") == "10.0.0.5"
+    assert executors.host_of("inproc://192.0.2.2/27922/4") == "192.0.2.2"
+    assert executors.host_of("tcp://[::1]:8786") == "::1"
+    assert executors.host_of("tls://node7:8786") == "node7"
+
+
+def test_a_missing_dask_is_reported_before_the_folder_is_touched(write_spec, tmp_path,
+                                                                 monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    with pytest.raises(SweepError):
+        sweep.run(write_spec(SPEC), out=tmp_path / "out", scheduler="tcp://127.0.0.1:1")
+    assert not (tmp_path / "out").exists()
