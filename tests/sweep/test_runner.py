@@ -77,10 +77,16 @@ def test_each_row_is_simulate_and_scores_of_its_run_bit_for_bit(write_spec, tmp_
     assert table["scored_samples"].dtype == np.int64
 
 
-def test_chunks_hold_about_a_million_plant_steps(write_spec):
-    spec = load_spec(write_spec(SPEC.replace("chunk_runs = 3\n", "")))
-    assert spec.n_samples == 2000
-    assert runner.chunk_runs_for(spec) == runner.TARGET_STEPS // 2000
+def test_chunks_hold_about_target_steps_shared_evenly(write_spec):
+    small = load_spec(write_spec(SPEC.replace("chunk_runs = 3\n", "")))
+    assert small.n_samples == 2000 and runner.chunk_runs_for(small) == 16  # one chunk
+    big = load_spec(write_spec(SPEC.replace("chunk_runs = 3", "").replace("seeds = 2",
+                                                                           "seeds = 1000")))
+    runs = runner.chunk_runs_for(big)
+    n_chunks = -(-big.n_runs // runs)
+    assert n_chunks == -(-big.n_runs * 2000 // runner.TARGET_STEPS)
+    assert runner.TARGET_STEPS * (n_chunks - 1) / n_chunks < runs * 2000 <= runner.TARGET_STEPS
+    assert n_chunks * runs - big.n_runs < n_chunks  # the last chunk is short by < 1 a chunk
 
 
 def _bytes(out):

@@ -1,13 +1,13 @@
 """Run a sweep: cut the runs into chunks, run the missing ones, write the tables.
 
 A chunk is a range of consecutive runs holding about :data:`TARGET_STEPS` plant steps (at
-~1-2 us a step, one to two seconds of one core: a Dask task costs ~1 ms, a process pool's
-less). Its worker builds each run's scenario (:meth:`piezoscan.sweep.points.Plan.scenario`),
-groups the runs that share a trajectory, a scoring mask and a sample rate, and runs each group
-with one call of :func:`piezoscan.batch.run_batch`, whose scores equal ``simulate``'s bit for
-bit. The chunk size is fixed when a folder is started (``DIR/sweep.json``) and does not depend
-on the executor, so any executor, and any mix of them over interruptions, writes the same
-chunks.
+~0.3 us a step with the runs' set-up, about a second of one core: a Dask task costs ~1 ms,
+a process pool's less). Its worker builds each run's scenario
+(:meth:`piezoscan.sweep.points.Plan.scenario`), groups the runs that share a trajectory, a
+scoring mask and a sample rate, and runs each group with one call of
+:func:`piezoscan.batch.run_batch`, whose scores equal ``simulate``'s bit for bit. The chunk
+size is fixed when a folder is started (``DIR/sweep.json``) and does not depend on the
+executor, so any executor, and any mix of them over interruptions, writes the same chunks.
 """
 
 from __future__ import annotations
@@ -31,8 +31,9 @@ from .spec import SweepSpec, load_spec
 __all__ = ["ChunkResult", "ChunkTask", "SweepResult", "TARGET_STEPS", "chunk_runs_for", "run",
            "run_chunk"]
 
-TARGET_STEPS = 1_000_000
-"""Plant steps (runs x samples) a chunk holds at least, unless the sweep is smaller."""
+TARGET_STEPS = 3_000_000
+"""Plant steps (runs x samples) of a chunk, about: a second of one core (~0.3 us a step with
+the set-up of the runs), unless the whole sweep is smaller."""
 _KERNEL_LOCK = threading.Lock()
 """One batch kernel at a time per process: threads of one Dask worker take turns, each kernel
 already runs on the cores it was given."""
@@ -115,10 +116,13 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
 
 
 def chunk_runs_for(spec: SweepSpec) -> int:
-    """Runs per chunk: the spec's ``chunk_runs``, else about :data:`TARGET_STEPS` plant steps."""
+    """Runs per chunk: the spec's ``chunk_runs``, else about :data:`TARGET_STEPS` plant steps,
+    the runs shared evenly among the chunks (1000 runs of 1e4 samples: 4 chunks of 250)."""
     if spec.chunk_runs is not None:
         return spec.chunk_runs
-    return max(1, -(-TARGET_STEPS // max(1, spec.n_samples)))
+    most = max(1, TARGET_STEPS // max(1, spec.n_samples))
+    n_chunks = -(-spec.n_runs // most)
+    return -(-spec.n_runs // n_chunks)
 
 
 @dataclass
