@@ -83,3 +83,23 @@ def test_a_missing_dask_is_reported_before_the_folder_is_touched(write_spec, tmp
     with pytest.raises(SweepError):
         sweep.run(write_spec(SPEC), out=tmp_path / "out", scheduler="tcp://127.0.0.1:1")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_failing_run_on_worker_processes_is_one_line(write_spec, tmp_path):
+    path = write_spec("""[sweep]
+scenario = "base.toml"
+chunk_runs = 1
+[grid]
+"amplifier.u_min" = [0.0, 100.0]
+"amplifier.u_max" = [50.0, 150.0]
+""")
+    with pytest.raises(ValueError, match=r"run 2 \(amplifier.u_min = 100.0") as info:
+        sweep.run(path, out=tmp_path / "out", workers=2, plots=False)
+    assert "\n" not in str(info.value)
+
+
+def test_a_worker_whose_parent_is_gone_exits():
+    import subprocess
+
+    probe = "from piezoscan.sweep.executors import _watch_parent; _watch_parent(-1, 0.01)"
+    assert subprocess.run([sys.executable, "-c", probe], timeout=60).returncode == 1

@@ -58,10 +58,23 @@ class SerialExecutor:
             yield fn(task)
 
 
+def _watch_parent(parent: int, period_s: float = 1.0) -> None:
+    """Exit this worker when the process that started it is gone (killed, not shut down)."""
+    import time
+
+    while os.getppid() == parent:
+        time.sleep(period_s)
+    os._exit(1)
+
+
 def _init_worker() -> None:
-    """Worker start (before numpy and numba are imported): one BLAS thread."""
+    """Worker start (before numpy and numba are imported): one BLAS thread, and a watch on
+    the parent so a killed sweep leaves no worker behind."""
+    import threading
+
     for var in _BLAS_VARS:
         os.environ.setdefault(var, "1")
+    threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
 
 
 class ProcessExecutor:
@@ -90,8 +103,16 @@ class ProcessExecutor:
             "spawn"), initializer=_init_worker)
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is None:
+            self._pool.shutdown(wait=True)
+            return
+        # Interrupted or failed: stop the chunks still running (their work is lost either
+        # way; the finished ones are written) instead of waiting for them.
+        workers = list(getattr(self._pool, "_processes", {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for w in workers:
+            w.terminate()
 
     def map_unordered(self, fn: Fn, tasks: Iterable[Task]) -> Iterator[Any]:
         """Yield each task's result as it finishes."""
