@@ -9,6 +9,7 @@ import math
 import tomllib
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from piezoscan import sweep
@@ -138,6 +139,11 @@ def test_a_complete_sweep_writes_the_tables_the_summary_and_the_figures(write_sp
     assert names == sorted([*OUTPUTS, "sweep_heatmap.png", "sweep_quantiles.png"])
     assert all(p.stat().st_size > 0 for p in result.files)
     assert len(result.summary) == 4 and list(result.summary["runs"]) == [2] * 4
+    back = pd.read_csv(tmp_path / "out" / "runs.csv")  # the CSV's floats round-trip exactly
+    assert list(back.columns) == list(result.table.columns)
+    for col in back.columns:
+        assert np.array_equal(back[col].to_numpy(), result.table[col].to_numpy(),
+                              equal_nan=back[col].dtype.kind == "f"), col
 
 
 def test_a_combination_the_scenario_refuses_names_the_run(write_spec, tmp_path):
