@@ -64,6 +64,7 @@ def open_state(out: Path, fingerprint: str, source: str, n_runs: int,
         The state: ``chunk_runs`` is the one the folder was started with.
     """
     path = out / STATE
+    (out / "chunks").mkdir(parents=True, exist_ok=True)
     if path.exists():
         try:
             state = json.loads(path.read_text())
@@ -83,7 +84,6 @@ def open_state(out: Path, fingerprint: str, source: str, n_runs: int,
     state = {"piezoscan": __version__, "fingerprint": fingerprint, "spec": source,
              "runs": n_runs, "chunk_runs": chunk_runs,
              "chunks": -(-n_runs // chunk_runs)}
-    (out / "chunks").mkdir(parents=True, exist_ok=True)
     write_atomic(path, lambda p: p.write_text(json.dumps(state, indent=2) + "\n"))
     return state
 
