@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from .style import COLORS, axis_label, decorate, figure
 
@@ -164,6 +165,7 @@ def histogram(table: pd.DataFrame, metric: str) -> Figure:
     fig = figure(6.0, 3.8)
     ax = fig.subplots()
     ax.hist(v, bins=max(5, min(50, v.size // 4 or 1)), color=COLORS["rmrac"], alpha=0.8)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     if v.size:
         ax.axvline(v.mean(), color=COLORS["ref"], lw=1.5, label=f"mean {v.mean():.4g}")
     decorate(ax, metric_label(metric), "runs", f"{metric} over {v.size} runs",
