@@ -10,6 +10,7 @@ for the smooth input u = 50 + 50 sin(2 pi 10 t - pi/2) V (0 -> 100 V -> 0, two p
 sampled at 50 kHz. The other checks are MATH.md's checked numbers and closed forms.
 """
 
+import ctypes
 import math
 import re
 
@@ -17,7 +18,17 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from piezoscan.hysteresis import Actuator, BoucWenParams, Linearizer
+from piezoscan.export.c_build import compile_c, find_compiler
+from piezoscan.export.c_source import c_functions, layout_enums, precision_prelude
+from piezoscan.hysteresis import (
+    P_MAX_DU,
+    P_SUBSTEPS,
+    Actuator,
+    BoucWenParams,
+    Linearizer,
+    bouc_wen_step,
+    substep_count,
+)
 from piezoscan.metrics import loop_width
 
 # Paper eq (9), written out independently of the module's defaults.
@@ -295,3 +306,99 @@ def test_bad_sample_time_and_scale_factor_raise():
         BoucWenParams().scaled(substeps=2.0)
     with pytest.raises(ValueError, match="A"):
         BoucWenParams().scaled(A=float("nan"))
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 10: the sub-step count, types and physical ranges.
+
+BOUC_WEN_FLOATS = ("kv", "A", "beta", "gamma", "n", "delta", "x0", "max_substep_v")
+
+
+def _jump_h(p: np.ndarray, du: float = 100.0) -> float:
+    s = np.zeros(2)
+    return bouc_wen_step(p, s, du, DT)
+
+
+def test_a_tiny_max_substep_v_is_refused_and_the_kernel_count_cannot_overflow():
+    # max_substep_v = 1e-300 overflowed int(ceil(|du| / max_du)) and became one sub-step:
+    # h after a 0-100 V jump was 1.2539e-5 m instead of 1.4135e-5 m.
+    with pytest.raises(ValueError, match=r"^max_substep_v = 1e-300 is outside \[1e-06, 1000\] V$"):
+        BoucWenParams(max_substep_v=1e-300)
+    p = BoucWenParams().as_array()
+    capped = _jump_h(p)  # 100 V / 0.25 V = 400 sub-steps wanted, 256 allowed
+    assert KV * 100.0 + capped == pytest.approx(1.4135e-5, abs=5e-10)  # the displacement
+    for tiny in (1e-300, 5e-324):
+        p[P_MAX_DU] = tiny
+        assert _jump_h(p) == capped  # the kernel clamps in floating point: 256 sub-steps
+    one = p.copy()
+    one[P_SUBSTEPS] = 1.0  # what the overflow gave
+    assert KV * 100.0 + _jump_h(one) == pytest.approx(1.2539e-5, abs=5e-10)
+    assert substep_count(100.0, 1e-300, 256.0) == 256
+    assert substep_count(1e-9, 0.25, 256.0) == 1
+    assert substep_count(1.0, 0.25, 256.0) == 4
+
+
+@pytest.mark.parametrize("field", BOUC_WEN_FLOATS)
+@pytest.mark.parametrize("bad", ["1.0", True, None])
+def test_float_fields_refuse_strings_booleans_and_none_naming_the_field(field, bad):
+    # BoucWenParams(A="1.0") used to simulate.
+    with pytest.raises(TypeError, match=rf"^{field} = .* is not a number$"):
+        BoucWenParams(**{field: bad})
+
+
+@pytest.mark.parametrize("field", [*BOUC_WEN_FLOATS, "substeps"])
+def test_integers_beyond_float_range_are_value_errors_naming_the_field(field):
+    with pytest.raises(ValueError, match=rf"^{field} = 1\.000e\+400 "):
+        BoucWenParams(**{field: 10**400})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [({"kv": 1.0}, "kv = 1.0 is outside [1e-12, 0.0001] m/V"),
+     ({"A": 1e300}, "A = 1e+300 is outside (0, 0.0001] m/V"),
+     ({"n": 50.0}, "n = 50.0 is outside [0.5, 5]"),
+     ({"delta": 1e300}, "delta = 1e+300 is outside [-0.0001, 0.0001]"),
+     ({"x0": 1.0}, "x0 = 1.0 is outside [-0.001, 0.001] m"),
+     ({"beta": 1e300}, "hysteresis bound h_bound = "),
+     ({"beta": 1e-300, "gamma": 0.0, "n": 0.5}, "hysteresis bound h_bound = inf m")],
+)
+def test_unphysical_actuators_are_refused_with_the_range(kwargs, words):
+    with pytest.raises(ValueError) as info:
+        BoucWenParams(**kwargs)
+    assert words in str(info.value)
+
+
+def test_blocks_check_their_parameter_set_and_sample_time():
+    with pytest.raises(TypeError, match=r"^params = 1\.0 is a float; allowed: a BoucWenParams"):
+        Actuator(1.0)
+    with pytest.raises(ValueError, match=r"^sample_time = 1e\+300 is outside \[1e-08, 1\] s$"):
+        Actuator(BoucWenParams(), sample_time=1e300)
+    with pytest.raises(ValueError, match=r"^factor for A = 1e\+300 is outside \[0\.01, 100\]$"):
+        BoucWenParams().scaled(A=1e300)
+
+
+needs_cc = pytest.mark.skipif(find_compiler() is None, reason="no C compiler on this machine")
+
+
+@needs_cc
+def test_the_c_twin_counts_sub_steps_like_the_kernel_bit_for_bit(tmp_path):
+    src = tmp_path / "bw.c"
+    src.write_text(
+        "#include <math.h>\ntypedef double pz_real;\n" + precision_prelude("double")
+        + layout_enums() + c_functions(["pz_bouc_wen_step"])
+        + "double pz_test_step(const double *p, double *s, double u, double dt);\n"
+          "double pz_test_step(const double *p, double *s, double u, double dt)\n"
+          "{ return pz_bouc_wen_step(p, s, u, dt); }\n")
+    lib = ctypes.CDLL(str(compile_c([src], tmp_path / "bw.so", shared=True)))
+    ptr = ctypes.POINTER(ctypes.c_double)
+    lib.pz_test_step.restype = ctypes.c_double
+    lib.pz_test_step.argtypes = [ptr, ptr, ctypes.c_double, ctypes.c_double]
+    for max_du in (5e-324, 1e-300, 1e-6, 0.25, 7.0, 1e300):
+        for form in ("voltage", "rate"):
+            p = BoucWenParams(delta_form=form).as_array()
+            p[P_MAX_DU] = max_du
+            s_py, s_c = np.zeros(2), np.zeros(2)
+            for u in (100.0, 99.999999, -30.0, 150.0, 0.0):
+                h_py = bouc_wen_step(p, s_py, u, DT)
+                h_c = lib.pz_test_step(p.ctypes.data_as(ptr), s_c.ctypes.data_as(ptr), u, DT)
+                assert h_c == h_py and np.array_equal(s_c, s_py), (max_du, form, u)

@@ -279,3 +279,57 @@ def test_sensor_bandwidth_filter_equals_lfilter_of_first_order_lowpass():
 def test_bad_sensor_parameters_raise(kwargs, name):
     with pytest.raises(ValueError, match=re.escape(name)):
         SensorParams(**kwargs)
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 10: types and physical ranges of the stage, amplifier and sensor.
+
+FLOAT_FIELDS = [(StageParams, f) for f in ("a0", "a1", "b0", "b1")] + [
+    (AmplifierParams, f) for f in ("u_min", "u_max")] + [
+    (SensorParams, f) for f in ("noise_rms", "bandwidth_hz", "range_min", "range_max")]
+
+
+@pytest.mark.parametrize(("cls", "field"), FLOAT_FIELDS)
+@pytest.mark.parametrize("bad", ["1.0", True])
+def test_float_fields_refuse_strings_and_booleans_naming_the_field(cls, field, bad):
+    with pytest.raises(TypeError, match=rf"^{field} = .* is not a number$"):
+        cls(**{field: bad})
+
+
+@pytest.mark.parametrize(("cls", "field"), FLOAT_FIELDS)
+def test_integers_beyond_float_range_do_not_overflow(cls, field):
+    with pytest.raises(ValueError, match=rf"^{field} = 1\.000e\+400 must be finite$"):
+        cls(**{field: 10**400})
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [  # the ranges of +-1e300 and gains of 1e300 that gave NaN or inf with exit 0
+        (lambda: AmplifierParams(u_min=-1e300, u_max=1e300),
+         "u_min = -1e+300 is outside [-10000, 10000] V"),
+        (lambda: SensorParams(range_min=-1e300, range_max=1e300),
+         "range_min = -1e+300 is outside [-0.01, 0.01] m"),
+        (lambda: StageParams.from_modal(1275.5, 0.045, 1e300),
+         "dc_gain_m_per_v = 1e+300 is outside [1e-12, 0.0001] m/V"),
+        (lambda: StageParams(b0=1e300), "gives a DC gain b0 / a0 = 1.56e+292 m/V outside"),
+        (lambda: StageParams(a0=1e300), "a0 = 1e+300 is outside [39.4784, 3.94784e+13] 1/s^2"),
+        (lambda: StageParams.from_modal(0.001, 0.045, 1e-7),
+         "natural_frequency_hz = 0.001 is outside [1, 1e+06] Hz"),
+        (lambda: StageParams.from_physical(1e-300, 36.0, 3.2e6, 2.0, 1.5),
+         "mass_kg = 1e-300 is outside [1e-06, 1000] kg"),
+        (lambda: SensorParams(noise_rms=1.0), "noise_rms = 1.0 is outside [0, 0.0001] m"),
+        (lambda: check_sample_rate(1e300, StageParams()),
+         "sample_rate_hz = 1e+300 is outside [100, 1e+07] Hz"),
+        (lambda: StageAxis(StageParams(), sample_time=1e300), "sample_time = 1e+300"),
+    ],
+)
+def test_unphysical_values_are_refused_with_their_range(make, words):
+    with pytest.raises(ValueError) as info:
+        make()
+    assert words in str(info.value)
+
+
+def test_blocks_refuse_a_parameter_set_of_the_wrong_class():
+    for block in (StageAxis, Amplifier, Sensor):
+        with pytest.raises(TypeError, match=r"^params = 'x' is a str; allowed: a \w+Params"):
+            block("x")

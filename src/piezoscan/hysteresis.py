@@ -26,7 +26,22 @@ import numpy as np
 
 from ._jit import njit
 from .bouc_wen_forms import DELTA_FORMS
-from .validation import SUBSTEPS, check_choice, check_finite, check_int_range, check_positive
+from .validation import (
+    ASYMMETRY,
+    BOUC_WEN_EXPONENT,
+    H_BOUND_M,
+    HYSTERESIS_GAIN_M_PER_V,
+    KV_M_PER_V,
+    MISMATCH_FACTOR,
+    OFFSET_M,
+    SAMPLE_TIME_S,
+    SUBSTEP_V,
+    SUBSTEPS,
+    check_choice,
+    check_finite,
+    check_instance,
+    check_int_range,
+)
 
 # Layout of the parameter vector the kernels take.
 P_KV, P_X0, P_A, P_BETA, P_GAMMA, P_N, P_DELTA, P_FORM, P_SUBSTEPS, P_MAX_DU = range(10)
@@ -42,28 +57,40 @@ class BoucWenParams:
     Parameters
     ----------
     kv : float
-        Linear gain, m/V (> 0). Paper eq (9): 1.2e-7.
+        Linear gain, m/V, in [1e-12, 1e-4] (:data:`~piezoscan.validation.KV_M_PER_V`).
+        Paper eq (9): 1.2e-7.
     A : float
-        Hysteresis gain, m/V (> 0). Paper: 4.5e-8.
+        Hysteresis gain, m/V, in (0, 1e-4] (``HYSTERESIS_GAIN_M_PER_V``). Paper: 4.5e-8.
     beta, gamma : float
-        Loop shape parameters, in V^-1 m^(1-n). Paper: 0.059, -0.023; beta + gamma > 0
-        and beta - gamma >= 0 keep h bounded.
+        Loop shape parameters, in V^-1 m^(1-n), finite. Paper: 0.059, -0.023; beta + gamma > 0
+        (and beta - gamma >= 0) keep h bounded, by h_bound = (A / (beta + gamma))^(1/n), which
+        must lie in [1e-12, 1e-3] m (``H_BOUND_M``).
     n : float
-        Smoothness exponent (> 0). Paper: 1.055.
+        Smoothness exponent, in [0.5, 5] (``BOUC_WEN_EXPONENT``). Paper: 1.055.
     delta : float
-        Asymmetry factor. Paper: 2.1e-8 (m/(V s) in the printed form, m/V in the rate form).
+        Asymmetry factor, |delta| <= 1e-4 (``ASYMMETRY``). Paper: 2.1e-8 (m/(V s) in the
+        printed form, m/V in the rate form).
     x0 : float
-        Displacement offset at zero voltage, m.
+        Displacement offset at zero voltage, m, within 1e-3 (``OFFSET_M``).
     delta_form : {"voltage", "rate"}
         ``"voltage"`` (default) is the paper's printed ``delta u sgn(h)``; ``"rate"`` is
         ``delta u' sgn(h)``.
     substeps : int
         Most midpoint sub-steps along one voltage jump (1-1024; default 256).
     max_substep_v : float
-        Largest voltage change of one sub-step, V (> 0; default 0.25). A jump of du volts
-        takes ceil(|du| / max_substep_v) sub-steps, at most ``substeps``: tracking at 50 kHz
-        moves the voltage by well under 0.25 V a sample (one sub-step, two slope evaluations),
-        a 100 V step takes 256 (within 1e-11 m of an exact integration).
+        Largest voltage change of one sub-step, V, in [1e-6, 1e3] (``SUBSTEP_V``; default
+        0.25). A jump of du volts takes ceil(|du| / max_substep_v) sub-steps, at most
+        ``substeps``: tracking at 50 kHz moves the voltage by well under 0.25 V a sample (one
+        sub-step, two slope evaluations), a 100 V step takes 256 (within 1e-11 m of an exact
+        integration).
+
+    Raises
+    ------
+    TypeError
+        A value of the wrong type (:class:`~piezoscan.validation.ParameterTypeError`, also a
+        ``ValueError``), naming the parameter.
+    ValueError
+        A value outside its range, naming the parameter and the range.
     """
 
     kv: float = 1.2e-7
@@ -78,19 +105,24 @@ class BoucWenParams:
     max_substep_v: float = 0.25
 
     def __post_init__(self) -> None:
-        check_positive("kv", self.kv)
-        check_positive("A", self.A)
+        KV_M_PER_V.check("kv", self.kv)
+        HYSTERESIS_GAIN_M_PER_V.check("A", self.A)
         check_finite("beta", self.beta)
         check_finite("gamma", self.gamma)
-        check_positive("n", self.n)
-        check_finite("delta", self.delta)
-        check_finite("x0", self.x0)
+        BOUC_WEN_EXPONENT.check("n", self.n)
+        ASYMMETRY.check("delta", self.delta)
+        OFFSET_M.check("x0", self.x0)
         check_choice("delta_form", self.delta_form, DELTA_FORMS)
         check_int_range("substeps", self.substeps, *SUBSTEPS)
-        check_positive("max_substep_v", self.max_substep_v)
+        SUBSTEP_V.check("max_substep_v", self.max_substep_v)
         if self.beta + self.gamma <= 0.0:
             raise ValueError(
                 f"beta + gamma = {self.beta + self.gamma:g} must be > 0 for a bounded loop"
+            )
+        if not H_BOUND_M.contains(self.h_bound):
+            raise ValueError(
+                f"beta = {self.beta:g}, gamma = {self.gamma:g} give a hysteresis bound h_bound = "
+                f"{self.h_bound:.3g} m outside {H_BOUND_M.text()}"
             )
 
     @property
@@ -102,18 +134,22 @@ class BoucWenParams:
         can carry h past this bound during long holds (about 2 um/s at 100 V).
         """
         a = self.A + (abs(self.delta) if self.delta_form == "rate" else 0.0)
-        return (a / (self.beta + self.gamma)) ** (1.0 / self.n)
+        try:
+            return (a / (self.beta + self.gamma)) ** (1.0 / self.n)
+        except OverflowError:
+            return float("inf")
 
     def scaled(self, **factors: float) -> BoucWenParams:
         """Return a copy with named parameters multiplied by factors, e.g. ``scaled(A=1.03)``.
 
-        Used to build a mismatched observer for a "true" actuator.
+        Used to build a mismatched observer for a "true" actuator; each factor is in
+        [0.01, 100] (``MISMATCH_FACTOR``).
         """
         changes = {}
         for name, f in factors.items():
             if name not in ("kv", "A", "beta", "gamma", "n", "delta", "x0"):
                 raise ValueError(f"scaled: unknown parameter {name!r}")
-            changes[name] = getattr(self, name) * check_finite(f"factor for {name}", f)
+            changes[name] = getattr(self, name) * MISMATCH_FACTOR.check(f"factor for {name}", f)
         return replace(self, **changes)
 
     def as_array(self) -> np.ndarray:
@@ -154,6 +190,21 @@ def dh_du(p: np.ndarray, h: float, direction: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def substep_count(du: float, max_du: float, most: float) -> int:
+    """Sub-steps of a jump of ``du`` V: ceil(|du| / max_du) within [1, most].
+
+    Clamped in floating point before the conversion to an integer, so no ratio overflows
+    (the C twin, pz_bouc_wen_step, does the same).
+    """
+    want = np.ceil(abs(du) / max_du)
+    if want >= most:
+        return int(most)
+    if want < 1.0:
+        return 1
+    return int(want)
+
+
+@njit(cache=True, inline="always")
 def bouc_wen_step(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> float:
     """Advance the hysteresis by one zero-order-held sample of voltage ``u``.
 
@@ -176,7 +227,7 @@ def bouc_wen_step(p: np.ndarray, s: np.ndarray, u: float, dt: float) -> float:
     h = s[S_H]
     du = u - s[S_U]
     if du != 0.0:
-        m = min(int(p[P_SUBSTEPS]), max(1, int(np.ceil(abs(du) / p[P_MAX_DU]))))
+        m = substep_count(du, p[P_MAX_DU], p[P_SUBSTEPS])
         step = du / m
         d = _sgn(du)
         for _ in range(m):  # explicit midpoint rule
@@ -236,7 +287,8 @@ class _BoucWenBlock:
 
     def __init__(self, params: BoucWenParams | None = None, sample_time: float = 2e-5) -> None:
         self.params = params or BoucWenParams()
-        self.sample_time = check_positive("sample_time", sample_time)
+        self.params = check_instance("params", self.params, BoucWenParams)
+        self.sample_time = SAMPLE_TIME_S.check("sample_time", sample_time)
         self._p = self.params.as_array()
         self.state = np.zeros(2)
 

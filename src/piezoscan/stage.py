@@ -23,12 +23,28 @@ from ._jit import njit
 from .filters import lowpass_alpha
 from .shaping.designs import damped_period
 from .validation import (
+    A0_PER_S2,
+    CONVERTER_BITS,
+    CUTOFF_HZ,
+    DAMPING_N_S_PER_M,
+    DC_GAIN_M_PER_V,
+    DISPLACEMENT_M,
+    DISTURBANCE_GAIN,
+    FORCE_PER_VOLT_N_PER_V,
+    MAGNIFICATION,
+    MASS_KG,
+    NATURAL_FREQUENCY_HZ,
+    NOISE_RMS_M,
+    SAMPLE_RATE_HZ,
+    SAMPLE_TIME_S,
+    STIFFNESS_N_PER_M,
     UNDERDAMPED,
+    VOLTAGE_V,
     check_finite,
+    check_instance,
     check_int_range,
     check_ordered,
     check_positive,
-    check_range,
 )
 
 
@@ -39,13 +55,20 @@ class StageParams:
     Parameters
     ----------
     a0 : float
-        Stiffness term, 1/s^2 (> 0). Paper eq (41): 6.423e7.
+        Stiffness term wn^2, 1/s^2, in [39.5, 3.95e13] (``A0_PER_S2``: a resonance of 1 Hz to
+        1 MHz). Paper eq (41): 6.423e7.
     a1 : float
         Damping term, 1/s (> 0, underdamped: a1 < 2 sqrt(a0)). Paper: 721.2.
     b0 : float
-        Input gain, m/(V s^2) (> 0). Paper: 15.234, a DC gain b0 / a0 = 0.2372 um/V.
+        Input gain, m/(V s^2) (> 0), with a DC gain b0 / a0 in [1e-12, 1e-4] m/V
+        (``DC_GAIN_M_PER_V``). Paper: 15.234, a DC gain of 0.2372 um/V.
     b1 : float
-        Disturbance gain, per unit of f. Paper: 1.796.
+        Disturbance gain, per unit of f, |b1| <= 1e6 (``DISTURBANCE_GAIN``). Paper: 1.796.
+
+    Raises
+    ------
+    TypeError, ValueError
+        A value of the wrong type or outside its range, naming the parameter.
 
     Notes
     -----
@@ -59,10 +82,15 @@ class StageParams:
     b1: float = 1.796
 
     def __post_init__(self) -> None:
-        check_positive("a0", self.a0)
+        A0_PER_S2.check("a0", self.a0)
         check_positive("a1", self.a1)
         check_positive("b0", self.b0)
-        check_finite("b1", self.b1)
+        DISTURBANCE_GAIN.check("b1", self.b1)
+        if not DC_GAIN_M_PER_V.contains(self.dc_gain):
+            raise ValueError(
+                f"b0 = {self.b0:g} gives a DC gain b0 / a0 = {self.dc_gain:.3g} m/V outside "
+                f"{DC_GAIN_M_PER_V.text()}"
+            )
         if self.a1 >= 2.0 * math.sqrt(self.a0):
             raise ValueError(
                 f"a1 = {self.a1:g} gives damping ratio {self.zeta:g}; the stage model must be "
@@ -82,11 +110,24 @@ class StageParams:
         dc_gain_m_per_v: float,
         disturbance_gain: float = 0.0,
     ) -> StageParams:
-        """Build from natural frequency (Hz, undamped), damping ratio (0-1) and DC gain (m/V)."""
-        f = check_positive("natural_frequency_hz", natural_frequency_hz)
+        """Build from the modal form (eq. 10).
+
+        Parameters
+        ----------
+        natural_frequency_hz : float
+            Undamped natural frequency, Hz, in [1, 1e6] (``NATURAL_FREQUENCY_HZ``).
+        damping_ratio : float
+            Damping ratio, in (0, 1) (``UNDERDAMPED``).
+        dc_gain_m_per_v : float
+            DC gain, m/V, in [1e-12, 1e-4] (``DC_GAIN_M_PER_V``).
+        disturbance_gain : float
+            b1, |b1| <= 1e6.
+        """
+        f = NATURAL_FREQUENCY_HZ.check("natural_frequency_hz", natural_frequency_hz)
         z = UNDERDAMPED.check("damping_ratio", damping_ratio)
-        g = check_positive("dc_gain_m_per_v", dc_gain_m_per_v)
-        return cls(**modal_coefficients(2.0 * math.pi * f, z, g), b1=disturbance_gain)
+        g = DC_GAIN_M_PER_V.check("dc_gain_m_per_v", dc_gain_m_per_v)
+        b1 = DISTURBANCE_GAIN.check("disturbance_gain", disturbance_gain)
+        return cls(**modal_coefficients(2.0 * math.pi * f, z, g), b1=b1)
 
     @classmethod
     def from_physical(
@@ -102,17 +143,20 @@ class StageParams:
         Parameters
         ----------
         mass_kg, damping_n_s_per_m, stiffness_n_per_m : float
-            m0, c0, k0 of eq (1), all > 0.
+            m0 in [1e-6, 1e3] kg, c0 in (0, 1e9] N s/m, k0 in (0, 1e12] N/m of eq (1)
+            (``MASS_KG``, ``DAMPING_N_S_PER_M``, ``STIFFNESS_N_PER_M``); the resulting
+            coefficients are checked as :class:`StageParams` checks them.
         magnification : float
-            M of eq (2) (> 0): the force transmitted to the stage is Fp / M.
+            M of eq (2), in [1e-3, 1e3] (``MAGNIFICATION``): the force transmitted to the stage
+            is Fp / M.
         force_per_volt_n_per_v : float
-            Actuator force per volt (> 0), N/V.
+            Actuator force per volt, N/V, in (0, 1e4] (``FORCE_PER_VOLT_N_PER_V``).
         """
-        m = check_positive("mass_kg", mass_kg)
-        c = check_positive("damping_n_s_per_m", damping_n_s_per_m)
-        k = check_positive("stiffness_n_per_m", stiffness_n_per_m)
-        M = check_positive("magnification", magnification)
-        kf = check_positive("force_per_volt_n_per_v", force_per_volt_n_per_v)
+        m = MASS_KG.check("mass_kg", mass_kg)
+        c = DAMPING_N_S_PER_M.check("damping_n_s_per_m", damping_n_s_per_m)
+        k = STIFFNESS_N_PER_M.check("stiffness_n_per_m", stiffness_n_per_m)
+        M = MAGNIFICATION.check("magnification", magnification)
+        kf = FORCE_PER_VOLT_N_PER_V.check("force_per_volt_n_per_v", force_per_volt_n_per_v)
         return cls(a0=k / m, a1=c / m, b0=kf / (M * m), b1=1.0 / m)
 
     @property
@@ -154,7 +198,7 @@ class StageParams:
         Cached per (stage, sample time): a sweep builds thousands of runs on a few stages, and
         each ``expm`` costs about a millisecond. The arrays returned are fresh copies.
         """
-        Ad, Bd = _discretized(self, check_positive("sample_time", sample_time))
+        Ad, Bd = _discretized(self, SAMPLE_TIME_S.check("sample_time", sample_time))
         return Ad.copy(), Bd.copy()
 
     def to_statespace(self):
@@ -226,8 +270,8 @@ class StageAxis:
     """
 
     def __init__(self, params: StageParams | None = None, sample_time: float = 2e-5) -> None:
-        self.params = params or StageParams()
-        self.sample_time = check_positive("sample_time", sample_time)
+        self.params = check_instance("params", params or StageParams(), StageParams)
+        self.sample_time = SAMPLE_TIME_S.check("sample_time", sample_time)
         check_sample_rate(1.0 / self.sample_time, self.params)
         self.Ad, self.Bd = self.params.discretize(self.sample_time)
         self.state = np.zeros(2)
@@ -254,8 +298,9 @@ class StageAxis:
 
 
 def check_sample_rate(sample_rate_hz: float, stage: StageParams) -> float:
-    """Raise ``ValueError`` unless the sample rate is above twice the stage resonance."""
-    fs = check_positive("sample_rate_hz", sample_rate_hz)
+    """Raise ``ValueError`` unless the sample rate is in ``SAMPLE_RATE_HZ`` and above twice the
+    stage resonance."""
+    fs = SAMPLE_RATE_HZ.check("sample_rate_hz", sample_rate_hz)
     if fs <= 2.0 * stage.natural_frequency_hz:
         raise ValueError(
             f"sample_rate_hz = {fs:g} must exceed twice the stage resonance "
@@ -275,9 +320,10 @@ class AmplifierParams:
     Parameters
     ----------
     u_min, u_max : float
-        Output voltage limits, V (default 0-150 V, a unipolar piezo amplifier).
+        Output voltage limits, V, u_min < u_max, both within 10 kV (``VOLTAGE_V``; default
+        0-150 V, a unipolar piezo amplifier).
     dac_bits : int
-        DAC resolution over [u_min, u_max]; 0 means no quantisation (default 16).
+        DAC resolution over [u_min, u_max], 0-32 bits; 0 means no quantisation (default 16).
     """
 
     u_min: float = 0.0
@@ -285,8 +331,10 @@ class AmplifierParams:
     dac_bits: int = 16
 
     def __post_init__(self) -> None:
+        VOLTAGE_V.check("u_min", self.u_min)
+        VOLTAGE_V.check("u_max", self.u_max)
         check_ordered("u_min", self.u_min, "u_max", self.u_max)
-        check_int_range("dac_bits", self.dac_bits, 0, 32)
+        check_int_range("dac_bits", self.dac_bits, *CONVERTER_BITS)
 
     @property
     def lsb(self) -> float:
@@ -319,7 +367,7 @@ class Amplifier:
     """Voltage limits and DAC quantisation, one sample at a time."""
 
     def __init__(self, params: AmplifierParams | None = None) -> None:
-        self.params = params or AmplifierParams()
+        self.params = check_instance("params", params or AmplifierParams(), AmplifierParams)
         self._p = self.params.as_array()
         self.saturated = False
 
@@ -344,13 +392,16 @@ class SensorParams:
     Parameters
     ----------
     noise_rms : float
-        White measurement noise, m rms (>= 0; default 1 nm).
+        White measurement noise, m rms, in [0, 1e-4] (``NOISE_RMS_M``; default 1 nm).
     bandwidth_hz : float
-        First-order sensor bandwidth, Hz; 0 means unlimited (default).
+        First-order sensor bandwidth, Hz, in [0, 1e9] (``CUTOFF_HZ``); 0 means unlimited
+        (default).
     adc_bits : int
-        ADC resolution over [range_min, range_max]; 0 means no quantisation (default 16).
+        ADC resolution over [range_min, range_max], 0-32 bits; 0 means no quantisation
+        (default 16).
     range_min, range_max : float
-        Measurement range of the ADC, m (default -50 um to +50 um; clipped outside).
+        Measurement range of the ADC, m, range_min < range_max, both within 1 cm
+        (``DISPLACEMENT_M``; default -50 um to +50 um; clipped outside).
     delay_samples : int
         Extra transport delay, 0 or 1 samples.
     seed : int
@@ -366,9 +417,11 @@ class SensorParams:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        check_range("noise_rms", self.noise_rms, 0.0)
-        check_range("bandwidth_hz", self.bandwidth_hz, 0.0)
-        check_int_range("adc_bits", self.adc_bits, 0, 32)
+        NOISE_RMS_M.check("noise_rms", self.noise_rms)
+        CUTOFF_HZ.check("bandwidth_hz", self.bandwidth_hz)
+        check_int_range("adc_bits", self.adc_bits, *CONVERTER_BITS)
+        DISPLACEMENT_M.check("range_min", self.range_min)
+        DISPLACEMENT_M.check("range_max", self.range_max)
         check_ordered("range_min", self.range_min, "range_max", self.range_max)
         check_int_range("delay_samples", self.delay_samples, 0, 1)
         check_int_range("seed", self.seed, 0, 2**63 - 1)
@@ -415,8 +468,8 @@ class Sensor:
     """Displacement sensor with seeded noise, stepped one sample at a time."""
 
     def __init__(self, params: SensorParams | None = None, sample_time: float = 2e-5) -> None:
-        self.params = params or SensorParams()
-        self.sample_time = check_positive("sample_time", sample_time)
+        self.params = check_instance("params", params or SensorParams(), SensorParams)
+        self.sample_time = SAMPLE_TIME_S.check("sample_time", sample_time)
         self._p = self.params.as_array(self.sample_time)
         self.state = np.zeros(2)
         self.reset()

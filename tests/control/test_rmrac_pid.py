@@ -410,3 +410,78 @@ def test_paper_pid_sampled_with_backward_difference_stability(fs, stable):
     closed = control.feedback(_discrete_pid(ts) * Gd, 1)
     rho = np.max(np.abs(closed.poles()))  # 1.90, 1.21, 0.9991, 0.9996
     assert (rho < 1.0) == stable
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 10: types, physical ranges, and an anti-windup that cannot diverge
+# --------------------------------------------------------------------------------------------
+
+PID_FLOATS = ("kp", "ki", "kd", "error_scale", "u_min", "u_max", "tracking_time",
+              "derivative_cutoff_hz")
+RMRAC_FLOATS = ("ks", "boundary_layer", "velocity_cutoff_hz")
+
+
+@pytest.mark.parametrize(("cls", "field"), [(PIDParams, f) for f in PID_FLOATS]
+                         + [(RMRACParams, f) for f in RMRAC_FLOATS])
+@pytest.mark.parametrize("bad", ["1.0", True])
+def test_controller_float_fields_refuse_strings_and_booleans(cls, field, bad):
+    with pytest.raises(TypeError, match=rf"^{field} = .* is not a number$"):
+        cls(**{field: bad})
+
+
+@pytest.mark.parametrize(("cls", "field"), [(PIDParams, f) for f in PID_FLOATS]
+                         + [(RMRACParams, f) for f in RMRAC_FLOATS])
+def test_controller_fields_beyond_float_range_do_not_overflow(cls, field):
+    with pytest.raises(ValueError, match=rf"^{field} = 1\.000e\+400 must be finite$"):
+        cls(**{field: 10**400})
+
+
+@pytest.mark.parametrize("gain", ["kp", "ki", "kd"])
+def test_pid_gains_of_1e308_are_refused_per_metre_of_error(gain):
+    # kp = ki = kd = 1e308 gave NaN in the outputs with exit 0.
+    with pytest.raises(ValueError, match=rf"^{gain} = 1e\+308 is inf .* with error_scale = "
+                                         rf"1e\+06; allowed: {gain} x error_scale in \[0, "):
+        PIDParams(**{gain: 1e308})
+    PIDParams(error_scale=1.0, kp=3.5e7, ki=1.75e9, kd=800.0)  # the paper's gains in V/m
+
+
+def test_pid_tracking_faster_than_a_sample_stays_finite():
+    # Back-calculation by forward Euler diverges for dt / Tt > 2: Tt is at least dt.
+    pid = PID(PIDParams(tracking_time=1e-9, kd=0.0), sample_time=DT)
+    for _ in range(2000):
+        assert pid.step(0.0, 10e-6, 0.0, 0.0) == 150.0
+    assert math.isfinite(pid.integral) and abs(pid.integral) < 1e4
+    assert PIDParams(tracking_time=1e-9).as_array(DT)[6] == 1.0 / DT
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "words"),
+    [({"q": "ab"}, TypeError, "q = 'ab' must be a sequence of 2 numbers"),
+     ({"q": 1.0}, TypeError, "q = 1.0 must be a sequence of 2 numbers"),
+     ({"adaptation_rates": (1.0, "2", 3.0)}, TypeError, "adaptation_rates[1] = '2' is not a"),
+     ({"adaptation_rates": (1e300, 0.0, 0.0)}, ValueError, "adaptation_rates[0] = 1e+300 is"),
+     ({"initial_gains": (0.0, 0.0)}, ValueError, "initial_gains = (0.0, 0.0) must hold 3"),
+     ({"ks": 1e300}, ValueError, "ks = 1e+300 is outside [0, 1000] V"),
+     ({"reference": 1.0}, TypeError, "reference = 1.0 is a float; allowed: a StageParams"),
+     ({"freeze_on_saturation": "yes"}, TypeError, "freeze_on_saturation = 'yes' must be"),
+     ],
+)
+def test_rmrac_parameters_are_checked_by_type_and_range(kwargs, error, words):
+    with pytest.raises(error) as info:
+        RMRACParams(**kwargs)
+    assert words in str(info.value)
+
+
+def test_rmrac_vectors_are_stored_as_tuples_of_floats():
+    p = RMRACParams(q=[1.6e9, 16], initial_gains=np.array(PAPER_GAINS))
+    assert p.q == (1.6e9, 16.0) and isinstance(p.initial_gains, tuple)
+    assert hash(p) == hash(RMRACParams(q=(1.6e9, 16.0), initial_gains=PAPER_GAINS))
+
+
+def test_feedforward_gain_is_bounded():
+    from piezoscan.control import FeedforwardParams
+
+    with pytest.raises(ValueError, match=r"^gain = 1e\+300 is outside \[-1e\+09, 1e\+09\]$"):
+        FeedforwardParams(1e300)
+    with pytest.raises(TypeError, match=r"^gain = '1' is not a number$"):
+        FeedforwardParams("1")

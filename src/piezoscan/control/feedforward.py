@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import njit
-from ..validation import check_finite
+from ..validation import FEEDFORWARD_GAIN
 from .base import Controller
 
 
@@ -18,14 +18,15 @@ class FeedforwardParams:
     Parameters
     ----------
     gain : float
-        u = gain * r (V per V of command). 1 applies the command as a voltage; the ratio of the
-        reference model's DC gain to the stage's DC gain makes the open loop track x_d statically.
+        u = gain * r (V per V of command), within 1e9 (``FEEDFORWARD_GAIN``). 1 applies the
+        command as a voltage; the ratio of the reference model's DC gain to the stage's DC gain
+        makes the open loop track x_d statically.
     """
 
     gain: float = 1.0
 
     def __post_init__(self) -> None:
-        check_finite("gain", self.gain)
+        FEEDFORWARD_GAIN.check("gain", self.gain)
 
     def as_array(self, sample_time: float | None = None) -> np.ndarray:
         """Parameter vector for the kernel (``sample_time`` is not used)."""

@@ -17,7 +17,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import njit
-from ..validation import check_ordered, check_positive, check_range
+from ..validation import (
+    CONTROLLER_LIMIT_V,
+    CUTOFF_HZ,
+    ERROR_SCALE_PER_M,
+    PID_KD_V_S_PER_M,
+    PID_KI_V_PER_M_S,
+    PID_KP_V_PER_M,
+    TRACKING_TIME_S,
+    check_bool,
+    check_ordered,
+    check_range,
+)
 from .base import Controller
 from .derivative import filtered_difference_step, lowpass_alpha
 
@@ -37,17 +48,29 @@ class PIDParams:
     ----------
     kp, ki, kd : float
         Gains (>= 0) in V per error unit, V/(unit s), V s/unit. Paper eq (43): 35, 1750, 8e-4.
+        Per metre of error (times ``error_scale``) they are at most 1e12 V/m, 1e16 V/(m s) and
+        1e8 V s/m (``PID_KP_V_PER_M``, ``PID_KI_V_PER_M_S``, ``PID_KD_V_S_PER_M``; the paper's
+        are 3.5e7, 1.75e9 and 800).
     error_scale : float
-        Error units per metre (> 0): 1e6 means the error is in micrometres (paper).
+        Error units per metre, in [1, 1e12] (``ERROR_SCALE_PER_M``): 1e6 means the error is in
+        micrometres (paper).
     u_min, u_max : float
-        Output limits, V (default the amplifier's 0-150 V).
+        Output limits, V, u_min < u_max, within 1e12 V (``CONTROLLER_LIMIT_V``: wide limits
+        leave the output unlimited; default the amplifier's 0-150 V).
     tracking_time : float
-        Anti-windup tracking time constant Tt, s (> 0); ``None`` picks sqrt(Ti Td)
-        (Ti = kp/ki, Td = kd/kp), or Ti when kd = 0.
+        Anti-windup tracking time constant Tt, s, in (0, 1e12] (``TRACKING_TIME_S``); ``None``
+        picks sqrt(Ti Td) (Ti = kp/ki, Td = kd/kp), or Ti when kd = 0. The kernel tracks with
+        at least one sample period (dt / Tt <= 1), so back-calculation cannot diverge.
     derivative_cutoff_hz : float
-        First-order filter on the derivative, Hz (0 = none, the paper's backward difference).
+        First-order filter on the derivative, Hz, in [0, 1e9] (``CUTOFF_HZ``; 0 = none, the
+        paper's backward difference).
     derivative_on_measurement : bool
         Differentiate -y instead of the error (no derivative kick on reference steps).
+
+    Raises
+    ------
+    TypeError, ValueError
+        A value of the wrong type or outside its range, naming the parameter.
     """
 
     kp: float = 35.0
@@ -61,14 +84,22 @@ class PIDParams:
     derivative_on_measurement: bool = False
 
     def __post_init__(self) -> None:
-        check_range("kp", self.kp, 0.0)
-        check_range("ki", self.ki, 0.0)
-        check_range("kd", self.kd, 0.0)
-        check_positive("error_scale", self.error_scale)
+        scale = ERROR_SCALE_PER_M.check("error_scale", self.error_scale)
+        for name, per_metre in (("kp", PID_KP_V_PER_M), ("ki", PID_KI_V_PER_M_S),
+                                ("kd", PID_KD_V_S_PER_M)):
+            gain = check_range(name, getattr(self, name), 0.0)
+            if not per_metre.contains(gain * scale):
+                raise ValueError(
+                    f"{name} = {gain:g} is {gain * scale:.3g} {per_metre.unit} with error_scale "
+                    f"= {scale:g}; allowed: {name} x error_scale in {per_metre.text()}"
+                )
+        CONTROLLER_LIMIT_V.check("u_min", self.u_min)
+        CONTROLLER_LIMIT_V.check("u_max", self.u_max)
         check_ordered("u_min", self.u_min, "u_max", self.u_max)
         if self.tracking_time is not None:
-            check_positive("tracking_time", self.tracking_time)
-        check_range("derivative_cutoff_hz", self.derivative_cutoff_hz, 0.0)
+            TRACKING_TIME_S.check("tracking_time", self.tracking_time)
+        CUTOFF_HZ.check("derivative_cutoff_hz", self.derivative_cutoff_hz)
+        check_bool("derivative_on_measurement", self.derivative_on_measurement)
 
     @property
     def effective_tracking_time(self) -> float:
@@ -87,7 +118,8 @@ class PIDParams:
         p[P_KP], p[P_KI], p[P_KD] = self.kp, self.ki, self.kd
         p[P_SCALE] = self.error_scale
         p[P_UMIN], p[P_UMAX] = self.u_min, self.u_max
-        p[P_KT] = 1.0 / self.effective_tracking_time
+        # Back-calculation by forward Euler is stable for dt / Tt <= 2; track with Tt >= dt.
+        p[P_KT] = 1.0 / max(self.effective_tracking_time, sample_time)
         p[P_ALPHA] = lowpass_alpha(self.derivative_cutoff_hz, sample_time)
         p[P_DMEAS] = 1.0 if self.derivative_on_measurement else 0.0
         return p

@@ -20,7 +20,18 @@ import scipy.linalg
 
 from .._jit import njit
 from ..stage import StageParams
-from ..validation import check_finite, check_positive, check_range
+from ..validation import (
+    ADAPTATION_RATE,
+    ADAPTIVE_GAIN,
+    BOUNDARY_LAYER,
+    CUTOFF_HZ,
+    LYAPUNOV_WEIGHT,
+    SWITCHING_GAIN_V,
+    check_bool,
+    check_finite,
+    check_instance,
+    check_vector,
+)
 from .base import Controller
 from .derivative import filtered_difference_step, lowpass_alpha
 from .reference_model import paper_reference_model
@@ -46,20 +57,31 @@ class RMRACParams:
         Reference model (eq. 42 by default); its DC gain (2.5e-7 m/V) converts the desired
         displacement to the command r.
     q : tuple of float
-        Diagonal of Q in the Lyapunov equation (default (1.6e9, 16), MATH.md section 6).
+        Diagonal of Q in the Lyapunov equation, two values in (0, 1e20] (``LYAPUNOV_WEIGHT``;
+        default (1.6e9, 16), MATH.md section 6).
     adaptation_rates : tuple of float
-        lambda0, lambda1, lambda2 (>= 0; default 5000 each).
+        lambda0, lambda1, lambda2, each in [0, 1e8] (``ADAPTATION_RATE``; default 5000 each).
     ks : float
-        Robust switching gain, V (>= 0; default 0.3 V, MATH.md: 0.1-0.6 V reproduce the paper).
+        Robust switching gain, V, in [0, 1e3] (``SWITCHING_GAIN_V``; default 0.3 V, MATH.md:
+        0.1-0.6 V reproduce the paper).
     boundary_layer : float
-        eps of sat(e_hat / eps) (>= 0), in the units of e_hat = 13.33 e + 0.0018 e' (e in m,
-        e' in m/s: "P-weighted metres"); 0 (default) is the pure sgn of the paper.
+        eps of sat(e_hat / eps), in [0, 1e3] (``BOUNDARY_LAYER``), in the units of
+        e_hat = 13.33 e + 0.0018 e' (e in m, e' in m/s: "P-weighted metres"); 0 (default) is
+        the pure sgn of the paper.
     initial_gains : tuple of float
-        phi0, phi1, phi2 at reset: zeros (Fig. 14) or :data:`PAPER_GAINS` (eq. 44).
+        phi0, phi1, phi2 at reset, each within 1e12 (``ADAPTIVE_GAIN``): zeros (Fig. 14) or
+        :data:`PAPER_GAINS` (eq. 44).
     velocity_cutoff_hz : float
-        Cut-off of the filtered difference that estimates X', Hz (default 5 kHz; 0 = none).
+        Cut-off of the filtered difference that estimates X', Hz, in [0, 1e9] (``CUTOFF_HZ``;
+        default 5 kHz; 0 = none).
     freeze_on_saturation : bool
         Stop adapting while the amplifier saturates (default True).
+
+    Raises
+    ------
+    TypeError, ValueError
+        A value of the wrong type or outside its range, naming the parameter. Sequences are
+        stored as tuples of floats.
     """
 
     reference: StageParams = field(default_factory=paper_reference_model)
@@ -72,21 +94,16 @@ class RMRACParams:
     freeze_on_saturation: bool = True
 
     def __post_init__(self) -> None:
-        if len(self.q) != 2:
-            raise ValueError(f"q = {self.q!r} must hold the two diagonal entries of Q")
-        for i, qi in enumerate(self.q):
-            check_positive(f"q[{i}]", qi)
-        if len(self.adaptation_rates) != 3:
-            raise ValueError(f"adaptation_rates = {self.adaptation_rates!r} must hold 3 values")
-        for i, lam in enumerate(self.adaptation_rates):
-            check_range(f"adaptation_rates[{i}]", lam, 0.0)
-        check_range("ks", self.ks, 0.0)
-        check_range("boundary_layer", self.boundary_layer, 0.0)
-        if len(self.initial_gains) != 3:
-            raise ValueError(f"initial_gains = {self.initial_gains!r} must hold 3 values")
-        for i, g in enumerate(self.initial_gains):
-            check_finite(f"initial_gains[{i}]", g)
-        check_range("velocity_cutoff_hz", self.velocity_cutoff_hz, 0.0)
+        check_instance("reference", self.reference, StageParams)
+        vectors = {"q": (2, LYAPUNOV_WEIGHT), "adaptation_rates": (3, ADAPTATION_RATE),
+                   "initial_gains": (3, ADAPTIVE_GAIN)}
+        for name, (length, interval) in vectors.items():
+            value = check_vector(name, getattr(self, name), length, interval)
+            object.__setattr__(self, name, value)
+        SWITCHING_GAIN_V.check("ks", self.ks)
+        BOUNDARY_LAYER.check("boundary_layer", self.boundary_layer)
+        CUTOFF_HZ.check("velocity_cutoff_hz", self.velocity_cutoff_hz)
+        check_bool("freeze_on_saturation", self.freeze_on_saturation)
         lyapunov_p(self.reference, self.q)  # raises unless P is positive definite
 
     @property
