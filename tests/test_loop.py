@@ -7,6 +7,7 @@ Actuator, StageAxis, Sensor), one sample at a time, in the order of loop.run_ker
 
 import csv
 import math
+import time
 
 import numpy as np
 import pytest
@@ -21,7 +22,7 @@ from piezoscan.loop import (
 )
 from piezoscan.object_loop import ObjectLoop
 from piezoscan.references import time_vector
-from piezoscan.stage import AmplifierParams, SensorParams, StageAxis
+from piezoscan.stage import AmplifierParams, SensorParams, StageAxis, StageParams
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -151,3 +152,104 @@ def test_pid_integral_tracks_amplifier_saturation_after_the_linearizer():
         return np.max(np.abs(r.x - r.x_m)[after])
     assert worst(with_tracking) < 0.6 * worst(runs["none"])
 
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 10: LoopConfig checks its fields; results plug into pandas and python-control.
+
+@pytest.mark.parametrize(
+    "field", ["stage", "actuator", "observer", "amplifier", "sensor", "rmrac", "pid",
+              "feedforward", "shaper_model"])
+def test_loop_config_refuses_a_field_of_the_wrong_class_at_construction(field):
+    # LoopConfig(actuator=1.0) used to fail only in simulate, with an AttributeError.
+    with pytest.raises(TypeError, match=rf"^{field} = 1\.0 is a float; allowed: a \w+ object"):
+        LoopConfig(**{field: 1.0})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "words"),
+    [({"sample_rate_hz": "50e3"}, TypeError, "sample_rate_hz = '50e3' is not a number"),
+     ({"sample_rate_hz": True}, TypeError, "sample_rate_hz = True is not a number"),
+     ({"sample_rate_hz": 10**400}, ValueError, "sample_rate_hz = 1.000e+400 must be finite"),
+     ({"sample_rate_hz": 1e300}, ValueError, "sample_rate_hz = 1e+300 is outside [100, 1e+07]"),
+     ({"sample_rate_hz": 1e9}, ValueError, "sample_rate_hz = 1000000000.0 is outside"),
+     ({"controller": 1}, TypeError, "controller = 1 is not one of"),
+     ({"linearize": "yes"}, TypeError, "linearize = 'yes' must be True or False")],
+)
+def test_loop_config_checks_types_and_ranges(kwargs, error, words):
+    with pytest.raises(error) as info:
+        LoopConfig(**kwargs)
+    assert words in str(info.value)
+
+
+def test_a_shaper_for_a_very_low_mode_is_refused_up_front_naming_its_frequency():
+    # An EI shaper designed for 0.001 Hz ran past 60 s (a delay of ~1000 s at 50 kHz); the
+    # design range stops at 1 Hz, and the taps are bounded before any is made.
+    low = StageParams.from_modal(1.0, 0.05, 2.4e-7)
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=r"^shaper = 'ei' designed for 1 Hz lasts 1\.\d+ s, "
+                                         r"5\.\d+e\+04 taps at 50000 Hz; allowed: at most "
+                                         r"16384 taps"):
+        LoopConfig(shaper="ei", shaper_model=low)
+    assert time.perf_counter() - start < 1.0
+    assert LoopConfig(shaper="zvd", shaper_model=StageParams.from_modal(5.0, 0.05, 2.4e-7))
+
+
+def _short_run(**kwargs):
+    return simulate(LoopConfig(**kwargs), np.full(200, 2e-6))
+
+
+def test_to_pandas_is_indexed_by_time_with_the_units_in_attrs():
+    res = _short_run()
+    df = res.to_pandas()
+    assert df.index.name == "t" and np.array_equal(df.index.to_numpy(), res.t)
+    assert list(df.columns) == list(SIGNALS[1:])
+    np.testing.assert_array_equal(df["x"].to_numpy(), res.x)
+    assert df.attrs["units"]["x"] == "m" and df.attrs["units"]["u_a"] == "V"
+    assert df.attrs["units"]["t"] == "s" and df.attrs["controller"] == "rmrac"
+    assert df.attrs["sample_rate_hz"] == 50e3
+
+
+def test_to_pandas_and_timeresponse_keep_what_was_recorded():
+    res = simulate(LoopConfig(), np.full(200, 2e-6), record=["x", "u"])
+    assert list(res.to_pandas().columns) == ["x_d", "x", "u"]
+    assert res.to_timeresponse().output_labels == ["x", "u"]
+    none = simulate(LoopConfig(), np.full(200, 2e-6), record="none")
+    with pytest.raises(ValueError, match="kept no signals"):
+        none.to_pandas()
+
+
+def test_to_timeresponse_is_python_control_data_with_named_signals():
+    import control
+
+    res = _short_run(controller="pid")
+    tr = res.to_timeresponse()
+    assert isinstance(tr, control.TimeResponseData)
+    assert tr.input_labels == ["x_d"] and "x" in tr.output_labels and "y" in tr.output_labels
+    np.testing.assert_array_equal(tr.time, res.t)
+    np.testing.assert_array_equal(tr.outputs[tr.output_labels.index("x")], res.x)
+    np.testing.assert_array_equal(tr.inputs[0], res.x_d)
+    assert tr.params["units"]["u"] == "V"
+
+
+def test_npz_names_the_units_when_asked_and_csv_is_written_in_blocks(tmp_path, monkeypatch):
+    from piezoscan import results
+
+    res = _short_run()
+    with np.load(res.to_npz(tmp_path / "u.npz", units=True)) as z:
+        units = dict(zip(z["signals"].tolist(), z["units"].tolist(), strict=True))
+        np.testing.assert_array_equal(z["x"], res.x)
+    assert units["t"] == "s" and units["x"] == "m" and units["phi1"] == "V/m"
+    whole = res.to_csv(tmp_path / "a.csv").read_text()
+    monkeypatch.setattr(results, "CSV_BLOCK_ROWS", 7)
+    assert res.to_csv(tmp_path / "b.csv").read_text() == whole
+    rows = whole.splitlines()
+    assert len(rows) == 201 and rows[1] == ",".join(map(repr, res.as_array()[0].tolist()))
+
+
+def test_first_non_finite_names_the_signal_and_the_time():
+    res = _short_run()
+    assert res.first_non_finite() is None
+    res.u[50] = np.nan
+    res.h[60] = np.inf
+    assert res.first_non_finite() == ("u", res.t[50])

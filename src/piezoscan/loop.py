@@ -19,7 +19,6 @@ compiled code.
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +36,7 @@ from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
 from .hysteresis import BoucWenParams, actuator_drive
 from .recording import BLOCK_SAMPLES, Recorder, record_names
+from .results import SIGNAL_UNITS, SIGNALS, LoopResult
 from .shaping import DIGITIZE_METHODS, SHAPERS, InputShaper, design, digitize
 from .stage import (
     AmplifierParams,
@@ -46,27 +46,15 @@ from .stage import (
     second_order_step,
     sensor_step,
 )
-from .validation import check_choice, check_positive
+from .validation import (
+    MAX_SHAPER_TAPS,
+    check_bool,
+    check_choice,
+    check_instance,
+    check_positive,
+)
 
 SHAPER_NAMES = ("none", *SHAPERS)
-SIGNALS = (
-    "t",
-    "x_d",
-    "r",
-    "x_m",
-    "x",
-    "y",
-    "u",
-    "u_a",
-    "h",
-    "h_hat",
-    "phi0",
-    "phi1",
-    "phi2",
-    "e_hat",
-    "saturated",
-)
-"""Named signals of a :class:`LoopResult` (SI: s, m, V)."""
 SIGNAL_COLUMNS = {name: i for i, name in enumerate(SIGNALS[2:])}
 """Column of each signal in the kernels' output array (SIGNALS without t and x_d)."""
 N_OUT = len(SIGNAL_COLUMNS)
@@ -79,8 +67,9 @@ class LoopConfig:
     Parameters
     ----------
     sample_rate_hz : float
-        Control rate, Hz (default 50 kHz: the paper's PID is unstable sampled at 10-20 kHz,
-        MATH.md section 7). Must exceed twice the stage resonance.
+        Control rate, Hz, in [100, 1e7] (``SAMPLE_RATE_HZ``; default 50 kHz: the paper's PID
+        is unstable sampled at 10-20 kHz, MATH.md section 7). Must exceed twice the stage
+        resonance.
     stage : StageParams
         The true stage axis (eq. 41).
     actuator : BoucWenParams
@@ -100,13 +89,23 @@ class LoopConfig:
         stage (reference-model DC gain / stage DC gain), so ``"open"`` tracks x_d statically.
         ``FeedforwardParams(1.0)`` applies the command r as a voltage.
     shaper : {"none", "zv", "zvd", "zvdd", "ei"}
-        Input shaper on the desired displacement (default ``"zvd"``, the paper's ZVDS).
+        Input shaper on the desired displacement (default ``"zvd"``, the paper's ZVDS). On the
+        sample grid it may have at most ``MAX_SHAPER_TAPS`` (16384) taps: 0.33 s of delay at
+        50 kHz, a shaper designed for a mode above a few Hz.
     shaper_model : StageParams or None
         Model the shaper is designed for; ``None`` means the true stage.
     shaper_method : {"split", "round"}
         How impulse times are put on the sample grid.
     linearize : bool
         Feedforward hysteresis linearisation on (eq. 8).
+
+    Raises
+    ------
+    TypeError
+        A field of the wrong type (a parameter set that is not one, a string that is not a
+        string), naming the field.
+    ValueError
+        A value outside its range, naming it (the parameter sets check their own fields).
     """
 
     sample_rate_hz: float = 50e3
@@ -125,10 +124,14 @@ class LoopConfig:
     linearize: bool = True
 
     def __post_init__(self) -> None:
+        for name, cls, optional in _FIELD_TYPES:
+            check_instance(name, getattr(self, name), cls, optional)
         check_sample_rate(self.sample_rate_hz, self.stage)
         check_choice("controller", self.controller, tuple(MODES))
         check_choice("shaper", self.shaper, SHAPER_NAMES)
         check_choice("shaper_method", self.shaper_method, DIGITIZE_METHODS)
+        check_bool("linearize", self.linearize)
+        check_shaper_length(self)
 
     @property
     def sample_time(self) -> float:
@@ -144,8 +147,7 @@ class LoopConfig:
         """FIR taps of the digitised shaper at the control rate ([1.0] when off)."""
         if self.shaper == "none":
             return np.ones(1)
-        model = self.shaper_model or self.stage
-        amps, times = design(self.shaper, model.natural_frequency_hz, model.zeta)
+        amps, times = check_shaper_length(self)
         return digitize(amps, times, self.sample_rate_hz, method=self.shaper_method)
 
     def make_controller(self) -> Controller:
@@ -159,6 +161,36 @@ class LoopConfig:
         if self.feedforward is not None:
             return self.feedforward
         return FeedforwardParams(gain=open_loop_gain(self))
+
+
+_FIELD_TYPES = (
+    ("stage", StageParams, False), ("actuator", BoucWenParams, False),
+    ("observer", BoucWenParams, True), ("amplifier", AmplifierParams, False),
+    ("sensor", SensorParams, False), ("rmrac", RMRACParams, False), ("pid", PIDParams, False),
+    ("feedforward", FeedforwardParams, True), ("shaper_model", StageParams, True),
+)
+"""(field, class, may be None) of the parameter-set fields of :class:`LoopConfig`."""
+
+
+def check_shaper_length(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The shaper's impulses (amplitudes, times in s), or ``ValueError`` when on the sample grid
+    they would need more than :data:`~piezoscan.validation.MAX_SHAPER_TAPS` taps (checked
+    before any tap is made: a shaper for 0.001 Hz would last 1000 s)."""
+    if config.shaper == "none":
+        return np.ones(1), np.zeros(1)
+    model = config.shaper_model or config.stage
+    f = model.natural_frequency_hz
+    amps, times = design(config.shaper, f, model.zeta)
+    fs = config.sample_rate_hz
+    taps = float(np.max(times)) * fs + 2.0
+    if taps > MAX_SHAPER_TAPS:
+        longest = (MAX_SHAPER_TAPS - 2) / fs
+        raise ValueError(
+            f"shaper = {config.shaper!r} designed for {f:.4g} Hz lasts {np.max(times):.4g} s, "
+            f"{taps:.3g} taps at {fs:g} Hz; allowed: at most {MAX_SHAPER_TAPS} taps ({longest:.3g} "
+            f"s at this rate: a design frequency above {f * taps / MAX_SHAPER_TAPS:.3g} Hz)"
+        )
+    return amps, times
 
 
 class PlantArrays(NamedTuple):
@@ -241,81 +273,6 @@ def record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat):
         out[k, 10] = cs[S_PHI2]
         out[k, 11] = cs[S_EHAT]
     out[k, 12] = 1.0 if sat else 0.0
-
-
-@dataclass
-class LoopResult:
-    """Signals of one run, SI units, one sample per control period.
-
-    Attributes
-    ----------
-    t : ndarray
-        Time, s.
-    x_d, x_m, x, y : ndarray
-        Desired, reference-model, true and measured displacement, m.
-    r : ndarray
-        Command after the shaper, V.
-    u, u_a : ndarray
-        Controller output and applied voltage, V.
-    h, h_hat : ndarray
-        True and observed hysteresis displacement, m: h just after the voltage jump of the
-        sample, h_hat at the end of its hold (the value the linearizer uses at the next
-        sample); with a perfect observer they differ by the printed delta term's creep over
-        one sample, delta u dt (below 4e-11 m).
-    phi0, phi1, phi2, e_hat : ndarray
-        RMRAC gains and filtered error (zero for other controllers).
-    saturated : ndarray
-        1 where the amplifier saturated.
-    config : LoopConfig
-        The configuration that produced the run.
-    """
-
-    t: np.ndarray
-    x_d: np.ndarray
-    r: np.ndarray
-    x_m: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    u: np.ndarray
-    u_a: np.ndarray
-    h: np.ndarray
-    h_hat: np.ndarray
-    phi0: np.ndarray
-    phi1: np.ndarray
-    phi2: np.ndarray
-    e_hat: np.ndarray
-    saturated: np.ndarray
-    config: LoopConfig | None = None
-    gains: tuple[float, float, float] | None = None
-    scores: dict | None = None
-
-    def as_array(self) -> np.ndarray:
-        """All signals as columns (n x len(SIGNALS)), in the order of :data:`SIGNALS`."""
-        return np.column_stack([getattr(self, name) for name in SIGNALS])
-
-    def final_gains(self) -> tuple[float, float, float]:
-        """RMRAC gains at the end of the run."""
-        if self.gains is not None:
-            return self.gains
-        return float(self.phi0[-1]), float(self.phi1[-1]), float(self.phi2[-1])
-
-    def to_npz(self, path: str | Path) -> Path:
-        """Write every signal to a compressed NPZ file; return the path."""
-        path = Path(path)
-        np.savez_compressed(path, **{name: getattr(self, name) for name in SIGNALS})
-        return path
-
-    def to_csv(self, path: str | Path) -> Path:
-        """Write every signal to CSV with a header naming signals and SI units; return the path."""
-        path = Path(path)
-        units = {"t": "s", "r": "V", "u": "V", "u_a": "V", "phi0": "1", "phi1": "V/m",
-                 "phi2": "V s/m", "e_hat": "P-weighted m", "saturated": "1"}
-        header = [f"{n} [{units.get(n, 'm')}]" for n in SIGNALS]
-        with path.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            w.writerows(self.as_array().tolist())
-        return path
 
 
 def simulate(
@@ -460,6 +417,8 @@ __all__ = [
     "SIGNAL_COLUMNS",
     "record_sample",
     "SIGNALS",
+    "SIGNAL_UNITS",
+    "check_shaper_length",
     "simulate",
     "plant_step",
     "chain_step",
