@@ -7,12 +7,15 @@ The expected configurations are built by hand with the library's own constructor
 from __future__ import annotations
 
 import math
+import re
+import time
 import tomllib
 
 import numpy as np
 import pytest
 
 from piezoscan import references as ref
+from piezoscan import validation as lim
 from piezoscan.control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
 from piezoscan.hysteresis import BoucWenParams
 from piezoscan.io.model_file import save_model
@@ -23,6 +26,7 @@ from piezoscan.io.scenario import (
     load_scenario,
     loads_scenario,
 )
+from piezoscan.io.scenario_schema import schema_of
 from piezoscan.loop import LoopConfig
 from piezoscan.stage import AmplifierParams, SensorParams, StageParams
 
@@ -332,3 +336,86 @@ def test_square_scoring_skips_the_given_time_after_each_edge():
     k = np.arange(2000)  # sample index: edges every 500 samples, 40 samples skipped after each
     expected = (k >= 100) & (k % 500 >= 40)
     np.testing.assert_array_equal(sc.score_mask(t), expected)
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 10: the file allows what the dataclasses allow, and nothing overflows.
+
+
+@pytest.mark.parametrize(
+    ("extra", "key", "words"),
+    [
+        ("[amplifier]\nu_max = 1" + "0" * 400 + "\n", "amplifier.u_max",
+         "amplifier.u_max = 1.000e+400 is out of range"),
+        ("[actuator]\nmax_substep_v = 1e-300\n", "actuator.max_substep_v",
+         "allowed: a number >= 1e-06 and <= 1000 (V)"),
+        ("[amplifier]\nu_min = -1e300\nu_max = 1e300\n", "amplifier.u_min",
+         "allowed: a number >= -10000 and <= 10000 (V)"),
+        ("[sensor]\nrange_um = [-1e300, 1e300]\n", "sensor.range_um",
+         "an array of 2 numbers >= -10000 and <= 10000 (um)"),
+        ("[stage]\nnatural_frequency_hz = 1275.5\ndamping_ratio = 0.045\n"
+         "dc_gain_um_per_v = 1e300\n", "stage.dc_gain_um_per_v", "<= 100 (um/V)"),
+        ("[controller.pid]\nkp = 1e308\n", "controller.pid", "kp x error_scale in [0, 1e+12]"),
+        ("[shaper]\ntype = \"ei\"\ndesign_frequency_hz = 0.001\n", "shaper.design_frequency_hz",
+         "a number >= 1 and <= 1e+06 (Hz)"),
+        ("[shaper]\ntype = \"ei\"\ndesign_frequency_hz = 1.0\n", "run",
+         "shaper = 'ei' designed for 1 Hz lasts"),
+        ("[sensor]\nnoise_rms_nm = 1e300\n", "sensor.noise_rms_nm", "a number >= 0 and <="),
+    ],
+)
+def test_unphysical_values_are_one_line_naming_the_key(extra, key, words):
+    with pytest.raises(ScenarioError) as err:
+        loads_scenario(MINIMAL + extra, source="s.toml")
+    msg = str(err.value)
+    assert err.value.key == key and "\n" not in msg and len(msg) < 300
+    assert words in msg
+
+
+def test_a_seed_beyond_float_range_is_out_of_range():
+    with pytest.raises(ScenarioError, match=r"run\.seed = 1\.000e\+400 is out of range"):
+        loads_scenario(MINIMAL.replace("[run]", "[run]\nseed = 1" + "0" * 400))
+
+
+@pytest.mark.parametrize(
+    ("line", "words"),
+    [("duration_s = 1.8e308", "run.duration_s = inf is not finite"),
+     ("duration_s = 1e308", "run.duration_s = 1e+308 is out of range"),
+     ("duration_s = 1" + "0" * 400, "run.duration_s = 1.000e+400 is out of range"),
+     ("sample_rate_hz = 1e300", "run.sample_rate_hz = 1e+300 is out of range"),
+     ("sample_rate_hz = 1e9", "allowed: a number >= 100 and <= 1e+07 (Hz)")],
+)
+def test_huge_durations_and_sample_rates_are_refused_before_any_work(line, words):
+    # 1.8e308 raised OverflowError, 1e300 Hz an IndexError, a huge rate a 51 PiB allocation,
+    # and 1e9 Hz ran past 120 s.
+    text = MINIMAL.replace("duration_s = 0.01", line if line.startswith("duration")
+                           else f"duration_s = 0.01\n{line}")
+    start = time.perf_counter()
+    with pytest.raises(ScenarioError, match=re.escape(words)):
+        loads_scenario(text)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_the_schema_uses_the_ranges_of_the_dataclasses():
+    pairs = {
+        "actuator.kv": lim.KV_M_PER_V, "actuator.max_substep_v": lim.SUBSTEP_V,
+        "run.sample_rate_hz": lim.SAMPLE_RATE_HZ, "stage.a0": lim.A0_PER_S2,
+        "amplifier.u_max": lim.VOLTAGE_V, "controller.rmrac.ks": lim.SWITCHING_GAIN_V,
+        "shaper.design_frequency_hz": lim.NATURAL_FREQUENCY_HZ,
+    }
+    for key, interval in pairs.items():
+        spec = schema_of(key)
+        assert (spec.low, spec.high, spec.low_open, spec.high_open) == (
+            interval.low, interval.high, interval.low_open, interval.high_open), key
+    um = schema_of("actuator.x0_um")
+    assert (um.low, um.high) == (lim.OFFSET_M.low * 1e6, lim.OFFSET_M.high * 1e6)
+    nm = schema_of("sensor.noise_rms_nm")
+    assert nm.high == pytest.approx(lim.NOISE_RMS_M.high * 1e9)
+
+
+def test_a_duration_override_does_not_build_the_whole_time_axis_to_check_the_window():
+    sc = loads_scenario(MINIMAL.replace("[run]", "[run]\nsample_rate_hz = 1e7"))
+    start = time.perf_counter()
+    assert sc.with_duration(9.0).n_samples == 90_000_000
+    assert time.perf_counter() - start < 0.5
+    with pytest.raises(ScenarioError, match="metrics.start_s"):
+        loads_scenario(MINIMAL + "[metrics]\nstart_s = 0.00999999\n")

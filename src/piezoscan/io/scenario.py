@@ -197,14 +197,36 @@ def _check_duration(ctx: Context, duration: object, fs: float) -> float:
     return d
 
 
+def _any_scored(scenario: Scenario) -> bool:
+    """Whether the scoring window holds a sample (without building the whole time axis when
+    no edges are excluded: a run of 1e8 samples is checked before its memory is)."""
+    if scenario.exclude_after_edges_s > 0.0:
+        return bool(scenario.score_mask(scenario.time()).any())
+    start, stop = scenario.window_s
+    n, fs = scenario.n_samples, scenario.config.sample_rate_hz
+    k = max(0, math.floor(start * fs) - 1)
+    while k < n and k / fs < start:  # the first sample at or after start (t = k / fs)
+        k += 1
+    return k < n and k / fs < stop
+
+
 def _check_scored(ctx: Context, scenario: Scenario) -> None:
-    if not scenario.score_mask(scenario.time()).any():
+    if _any_scored(scenario):
+        return
+    if scenario.exclude_after_edges_s == 0.0:
+        start = scenario.window_s[0]
+        last = (scenario.n_samples - 1) / scenario.config.sample_rate_hz
         raise ctx.error(
-            f"metrics.exclude_after_edges_s = {scenario.exclude_after_edges_s:g} leaves no "
-            f"sample to score in run.duration_s = {scenario.duration_s:g}; allowed: less than "
-            "half the square period",
-            "metrics.exclude_after_edges_s",
+            f"metrics.start_s = {start:g} leaves no sample to score in run.duration_s = "
+            f"{scenario.duration_s:g}; allowed: a time up to the last sample, t = {last:g} s",
+            "metrics.start_s",
         )
+    raise ctx.error(
+        f"metrics.exclude_after_edges_s = {scenario.exclude_after_edges_s:g} leaves no "
+        f"sample to score in run.duration_s = {scenario.duration_s:g}; allowed: less than "
+        "half the square period",
+        "metrics.exclude_after_edges_s",
+    )
 
 
 def _check_window(ctx: Context, window: tuple[float, float], duration: float) -> None:

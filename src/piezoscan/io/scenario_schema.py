@@ -8,21 +8,31 @@ dotted path and says what is allowed, with the closest known key suggested for a
 
 from __future__ import annotations
 
-import dataclasses
 import difflib
-import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .. import validation as lim
 from ..bouc_wen_forms import DELTA_FORMS
 from ..control.registry import CONTROLLER_NAMES
 from ..loop import SHAPER_NAMES
 from ..references import REFERENCE_KINDS
 from ..shaping.digitizing import DIGITIZE_METHODS
-from ..units import PER_M
-from ..validation import SUBSTEPS, UNDERDAMPED, Interval, interval_text
+from ..units import NM_PER_M, PER_M, UM_PER_M
 from .formats import OUTPUT_FORMATS
+from .scenario_values import (
+    BoolSpec,
+    ChoiceSpec,
+    IntegerSpec,
+    InvalidValueError,
+    NumberSpec,
+    NumbersSpec,
+    OneOfSpec,
+    PathSpec,
+    number_in,
+    show,
+    toml_type,
+)
 
 
 class ScenarioError(ValueError):
@@ -41,187 +51,26 @@ class ScenarioError(ValueError):
         self.key = key
 
 
-# ---------------------------------------------------------------------------------------------
-# Value specifications: each checks one TOML value and says what it allows.
-
-
-def _toml_type(value: object) -> str:
-    if isinstance(value, bool):
-        return "boolean"
-    if isinstance(value, int):
-        return "integer"
-    if isinstance(value, float):
-        return "float"
-    if isinstance(value, str):
-        return "string"
-    if isinstance(value, list):
-        return "array"
-    if isinstance(value, dict):
-        return "table"
-    return type(value).__name__
-
-
-def _show(value: object) -> str:
-    """A value as the user would have typed it in TOML."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return f'"{value}"'
-    if isinstance(value, dict):
-        return "{...}"
-    if isinstance(value, list):
-        return "[" + ", ".join(_show(v) for v in value) + "]"
-    return repr(value)
-
-
-class InvalidValueError(Exception):
-    """Raised by a spec with the reason; turned into a ScenarioError naming the key."""
-
-
-@dataclass(frozen=True)
-class _Number(Interval):
-    def allowed(self) -> str:
-        lo, hi = self.low, self.high
-        if lo == -math.inf and hi == math.inf:
-            return "a finite number"
-        if hi == math.inf:
-            return f"a number {'>' if self.low_open else '>='} {lo:g}"
-        if lo == -math.inf:
-            return f"a number {'<' if self.high_open else '<='} {hi:g}"
-        return f"a number in {interval_text(lo, hi, self.low_open, self.high_open)}"
-
-    def check(self, value: object) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InvalidValueError("wrong type")
-        v = float(value)
-        if not math.isfinite(v):
-            raise InvalidValueError("not finite")
-        if not self.contains(v):
-            raise InvalidValueError("out of range")
-        return v
-
-
-@dataclass(frozen=True)
-class _Integer:
-    low: int
-    high: int
-
-    def allowed(self) -> str:
-        if self.high - self.low == 1:
-            return f"the integer {self.low} or {self.high}"
-        return f"an integer in [{self.low}, {self.high}]"
-
-    def check(self, value: object) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InvalidValueError("wrong type")
-        if not self.low <= value <= self.high:
-            raise InvalidValueError("out of range")
-        return int(value)
-
-
-@dataclass(frozen=True)
-class _Bool:
-    def allowed(self) -> str:
-        return "true or false"
-
-    def check(self, value: object) -> bool:
-        if not isinstance(value, bool):
-            raise InvalidValueError("wrong type")
-        return value
-
-
-@dataclass(frozen=True)
-class _Choice:
-    options: tuple[str, ...]
-
-    def allowed(self) -> str:
-        return "one of " + ", ".join(f'"{o}"' for o in self.options)
-
-    def check(self, value: object) -> str:
-        if not isinstance(value, str):
-            raise InvalidValueError("wrong type")
-        if value not in self.options:
-            raise InvalidValueError("not a known choice")
-        return value
-
-
-@dataclass(frozen=True)
-class _Path:
-    what: str = "file"
-
-    def allowed(self) -> str:
-        return f"a {self.what} path (a string, relative to the scenario file)"
-
-    def check(self, value: object) -> str:
-        if not isinstance(value, str):
-            raise InvalidValueError("wrong type")
-        if not value.strip():
-            raise InvalidValueError("empty")
-        return value
-
-
-@dataclass(frozen=True)
-class _Numbers:
-    item: _Number
-    length: int | None = None
-    increasing: bool = False
-    what: str = ""
-
-    def allowed(self) -> str:
-        item = self.item.allowed()
-        item = "numbers" if item == "a finite number" else item.replace("a number", "numbers", 1)
-        count = f"{self.length} " if self.length else "one or more "
-        text = f"an array of {count}{item}"
-        if self.increasing:
-            text += ", increasing"
-        if self.what:
-            text += f" ({self.what})"
-        return text
-
-    def check(self, value: object) -> tuple[float, ...]:
-        if not isinstance(value, list):
-            raise InvalidValueError("wrong type")
-        if (self.length and len(value) != self.length) or not value:
-            raise InvalidValueError("wrong length")
-        out = tuple(self.item.check(v) for v in value)
-        if self.increasing and any(b <= a for a, b in zip(out, out[1:], strict=False)):
-            raise InvalidValueError("not increasing")
-        return out
-
-
-@dataclass(frozen=True)
-class _OneOf:
-    specs: tuple[Any, ...]
-
-    def allowed(self) -> str:
-        return " or ".join(s.allowed() for s in self.specs)
-
-    def check(self, value: object) -> Any:
-        for s in self.specs:
-            try:
-                return s.check(value)
-            except InvalidValueError:
-                continue
-        raise InvalidValueError("no alternative")
-
-
-_ANY = _Number()
-_POS = _Number(0.0, low_open=True)
-_NONNEG = _Number(0.0)
-_ZETA = _Number(**dataclasses.asdict(UNDERDAMPED))
-DURATION = _Number(0.0, low_open=True)
+_ANY = NumberSpec()
+_POS = NumberSpec(0.0, low_open=True)
+_NONNEG = NumberSpec(0.0)
+_ZETA = number_in(lim.UNDERDAMPED)
+DURATION = number_in(lim.DURATION_S)
+_UM = number_in(lim.DISPLACEMENT_M, UM_PER_M, "um")
+_VOLTS = number_in(lim.VOLTAGE_V)
+_CUTOFF = number_in(lim.CUTOFF_HZ)
 
 _BOUC_WEN_KEYS = {
-    "kv": _POS,
-    "A": _POS,
+    "kv": number_in(lim.KV_M_PER_V),
+    "A": number_in(lim.HYSTERESIS_GAIN_M_PER_V),
     "beta": _ANY,
     "gamma": _ANY,
-    "n": _POS,
-    "delta": _ANY,
-    "x0_um": _ANY,
-    "delta_form": _Choice(DELTA_FORMS),
-    "substeps": _Integer(*SUBSTEPS),
-    "max_substep_v": _POS,
+    "n": number_in(lim.BOUC_WEN_EXPONENT),
+    "delta": number_in(lim.ASYMMETRY),
+    "x0_um": number_in(lim.OFFSET_M, UM_PER_M, "um"),
+    "delta_form": ChoiceSpec(DELTA_FORMS),
+    "substeps": IntegerSpec(*lim.SUBSTEPS),
+    "max_substep_v": number_in(lim.SUBSTEP_V),
 }
 _MISMATCH_KEYS = ("kv", "A", "beta", "gamma", "n", "delta")
 INTEGRATION_KEYS = ("substeps", "max_substep_v")
@@ -252,88 +101,92 @@ REFERENCE_USES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 
 SCHEMA: dict[str, Any] = {
     "run": {
-        "sample_rate_hz": _POS,
+        "sample_rate_hz": number_in(lim.SAMPLE_RATE_HZ),
         "duration_s": DURATION,
-        "seed": _Integer(0, 2**63 - 1),
+        "seed": IntegerSpec(0, 2**63 - 1),
     },
-    "model": {"file": _Path("model file")},
+    "model": {"file": PathSpec("model file")},
     "stage": {
-        "a0": _POS,
+        "a0": number_in(lim.A0_PER_S2),
         "a1": _POS,
         "b0": _POS,
-        "b1": _ANY,
-        "natural_frequency_hz": _POS,
+        "b1": number_in(lim.DISTURBANCE_GAIN),
+        "natural_frequency_hz": number_in(lim.NATURAL_FREQUENCY_HZ),
         "damping_ratio": _ZETA,
-        "dc_gain_um_per_v": _POS,
-        "mass_kg": _POS,
-        "damping_n_s_per_m": _POS,
-        "stiffness_n_per_m": _POS,
-        "magnification": _POS,
-        "force_per_volt_n_per_v": _POS,
+        "dc_gain_um_per_v": number_in(lim.DC_GAIN_M_PER_V, UM_PER_M, "um/V"),
+        "mass_kg": number_in(lim.MASS_KG),
+        "damping_n_s_per_m": number_in(lim.DAMPING_N_S_PER_M),
+        "stiffness_n_per_m": number_in(lim.STIFFNESS_N_PER_M),
+        "magnification": number_in(lim.MAGNIFICATION),
+        "force_per_volt_n_per_v": number_in(lim.FORCE_PER_VOLT_N_PER_V),
     },
     "actuator": dict(_BOUC_WEN_KEYS),
     "observer": {
-        "linearize": _Bool(),
-        "mismatch": {k: _POS for k in _MISMATCH_KEYS},
+        "linearize": BoolSpec(),
+        "mismatch": {k: number_in(lim.MISMATCH_FACTOR) for k in _MISMATCH_KEYS},
         "values": dict(_BOUC_WEN_KEYS),
     },
     "amplifier": {
-        "u_min": _ANY,
-        "u_max": _ANY,
-        "dac_bits": _Integer(0, 32),
+        "u_min": _VOLTS,
+        "u_max": _VOLTS,
+        "dac_bits": IntegerSpec(*lim.CONVERTER_BITS),
     },
     "sensor": {
-        "noise_rms_nm": _NONNEG,
-        "bandwidth_hz": _NONNEG,
-        "adc_bits": _Integer(0, 32),
-        "range_um": _Numbers(_ANY, 2, increasing=True, what="[min, max]"),
-        "delay_samples": _Integer(0, 1),
+        "noise_rms_nm": number_in(lim.NOISE_RMS_M, NM_PER_M, "nm"),
+        "bandwidth_hz": _CUTOFF,
+        "adc_bits": IntegerSpec(*lim.CONVERTER_BITS),
+        "range_um": NumbersSpec(_UM, 2, increasing=True, what="[min, max]"),
+        "delay_samples": IntegerSpec(0, 1),
     },
     "shaper": {
-        "type": _Choice(SHAPER_NAMES),
-        "method": _Choice(DIGITIZE_METHODS),
-        "design_frequency_hz": _POS,
+        "type": ChoiceSpec(SHAPER_NAMES),
+        "method": ChoiceSpec(DIGITIZE_METHODS),
+        "design_frequency_hz": number_in(lim.NATURAL_FREQUENCY_HZ),
         "design_damping_ratio": _ZETA,
     },
     "controller": {
-        "type": _Choice(CONTROLLER_NAMES),
+        "type": ChoiceSpec(CONTROLLER_NAMES),
         "rmrac": {
-            "q": _Numbers(_POS, 2),
-            "adaptation_rates": _Numbers(_NONNEG, 3),
-            "ks": _NONNEG,
-            "boundary_layer": _NONNEG,
-            "initial_gains": _OneOf((_Choice(("zero", "paper")), _Numbers(_ANY, 3))),
-            "velocity_cutoff_hz": _NONNEG,
-            "freeze_on_saturation": _Bool(),
+            "q": NumbersSpec(number_in(lim.LYAPUNOV_WEIGHT), 2),
+            "adaptation_rates": NumbersSpec(number_in(lim.ADAPTATION_RATE), 3),
+            "ks": number_in(lim.SWITCHING_GAIN_V),
+            "boundary_layer": number_in(lim.BOUNDARY_LAYER),
+            "initial_gains": OneOfSpec((ChoiceSpec(("zero", "paper")),
+                                        NumbersSpec(number_in(lim.ADAPTIVE_GAIN), 3))),
+            "velocity_cutoff_hz": _CUTOFF,
+            "freeze_on_saturation": BoolSpec(),
         },
         "pid": {
+            # Gains per error unit: their range per metre (times error_scale) is the dataclass's.
             "kp": _NONNEG,
             "ki": _NONNEG,
             "kd": _NONNEG,
-            "error_scale": _POS,
-            "limits": _Numbers(_ANY, 2, increasing=True, what="[u_min, u_max] in V"),
-            "tracking_time_s": _POS,
-            "derivative_cutoff_hz": _NONNEG,
-            "derivative_on_measurement": _Bool(),
+            "error_scale": number_in(lim.ERROR_SCALE_PER_M),
+            "limits": NumbersSpec(number_in(lim.CONTROLLER_LIMIT_V), 2, increasing=True,
+                                  what="[u_min, u_max] in V"),
+            "tracking_time_s": number_in(lim.TRACKING_TIME_S),
+            "derivative_cutoff_hz": _CUTOFF,
+            "derivative_on_measurement": BoolSpec(),
         },
-        "open": {"gain": _OneOf((_Choice(("auto",)), _ANY))},
+        "open": {"gain": OneOfSpec((ChoiceSpec(("auto",)), number_in(lim.FEEDFORWARD_GAIN)))},
     },
     "reference": {
-        "kind": _Choice(REFERENCE_KINDS),
-        "frequency_hz": _POS,
-        "low_um": _ANY,
-        "high_um": _ANY,
-        "frequencies_hz": _Numbers(_POS),
-        "amplitudes": _Numbers(_POS),
-        "switch_s": _POS,
-        "file": _Path("reference file"),
-        "file_unit": _Choice(tuple(PER_M)),
+        "kind": ChoiceSpec(REFERENCE_KINDS),
+        "frequency_hz": number_in(lim.SIGNAL_FREQUENCY_HZ),
+        "low_um": _UM,
+        "high_um": _UM,
+        "frequencies_hz": NumbersSpec(number_in(lim.SIGNAL_FREQUENCY_HZ)),
+        "amplitudes": NumbersSpec(number_in(lim.RELATIVE_AMPLITUDE)),
+        "switch_s": DURATION,
+        "file": PathSpec("reference file"),
+        "file_unit": ChoiceSpec(tuple(PER_M)),
     },
-    "metrics": {"start_s": _NONNEG, "stop_s": _POS, "exclude_after_edges_s": _POS},
+    "metrics": {"start_s": number_in(lim.TIME_S), "stop_s": DURATION,
+                "exclude_after_edges_s": DURATION},
     "output": {
-        "dir": _Path("folder"),
-        "format": _Choice(OUTPUT_FORMATS),
-        "plots": _Bool(),
+        "dir": PathSpec("folder"),
+        "format": ChoiceSpec(OUTPUT_FORMATS),
+        "plots": BoolSpec(),
     },
 }
 """Every section and key a scenario may hold (nested dicts are sub-tables)."""
@@ -377,7 +230,7 @@ class Context:
 
     def bad_value(self, key: str, value: object, spec: Any, reason: str) -> ScenarioError:
         if reason == "wrong type":
-            what = f"has the wrong type ({_toml_type(value)})"
+            what = f"has the wrong type ({toml_type(value)})"
         elif reason == "not finite":
             what = "is not finite"
         elif reason == "wrong length":
@@ -391,7 +244,7 @@ class Context:
             what = "is not increasing"
         else:
             what = "is not allowed"
-        return self.error(f"{key} = {_show(value)} {what}; allowed: {spec.allowed()}", key)
+        return self.error(f"{key} = {show(value)} {what}; allowed: {spec.allowed()}", key)
 
     def path(self, key: str, value: str, must_exist: bool = True) -> Path:
         p = Path(value).expanduser()
@@ -451,7 +304,7 @@ def check_table(
         if isinstance(spec, dict):
             if not isinstance(value, dict):
                 raise ctx.error(
-                    f"{dotted} = {_show(value)} must be a table: write it as a [{dotted}] "
+                    f"{dotted} = {show(value)} must be a table: write it as a [{dotted}] "
                     "section",
                     dotted,
                 )
