@@ -7,8 +7,12 @@ in ``summary.json`` are recomputed here from the written CSV, independently of t
 from __future__ import annotations
 
 import csv
+import io
 import json
+import sys
+import time
 import tomllib
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -153,3 +157,186 @@ def test_missing_scenario_file_and_missing_argument_exit_2(tmp_path, capsys):
     assert "nope.toml not found" in capsys.readouterr().err
     assert main(["simulate"]) == 2
     assert "--example" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 10: what ran is what the summary says; every failure is one line and writes nothing.
+
+
+def _run(tmp_path, text, *args, out="o"):
+    s = _write(tmp_path, text)
+    return main(["simulate", str(s), "--out", str(tmp_path / out), *args])
+
+
+def _one_line_error(capsys):
+    err = capsys.readouterr().err
+    assert err.startswith("piezoscan simulate: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err and "Warning" not in err
+    return err
+
+
+def test_summary_records_the_duration_that_ran_and_the_overrides(tmp_path):
+    # summary.json recorded duration_s = 0.4 after --duration 0.1 (the scenario as read).
+    assert _run(tmp_path, SCENARIO.format(controller="pid"), "--duration", "0.02",
+                "--no-plots", "--format", "npz") == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["duration_s"] == 0.02 and summary["samples"] == 1000
+    assert summary["overrides"] == {"run.duration_s": 0.02, "output.format": "npz",
+                                    "output.plots": False}
+    assert summary["scenario"]["run"]["duration_s"] == 0.05  # the file, as read
+    with np.load(tmp_path / "o" / "results.npz") as z:
+        assert dict(zip(z["signals"].tolist(), z["units"].tolist(), strict=True))["x"] == "m"
+
+
+@pytest.mark.parametrize(
+    ("section", "key"),
+    [("[amplifier]\nu_max = 1" + "0" * 400 + "\n", "amplifier.u_max"),
+     ("[run]\nsample_rate_hz = 1e300\n", "run.sample_rate_hz"),
+     ("[run]\nsample_rate_hz = 1e9\n", "run.sample_rate_hz"),
+     ("[shaper]\ntype = \"ei\"\ndesign_frequency_hz = 0.001\n", "shaper.design_frequency_hz"),
+     ("[actuator]\nmax_substep_v = 1e-300\n", "actuator.max_substep_v"),
+     ("[amplifier]\nu_min = -1e300\nu_max = 1e300\n", "amplifier.u_min"),
+     ("[sensor]\nrange_um = [-1e300, 1e300]\n", "sensor.range_um"),
+     ("[controller.pid]\nkp = 1e308\nki = 1e308\nkd = 1e308\n", "controller.pid")],
+)
+def test_the_cases_of_issue_10_are_one_line_with_exit_2_at_once(tmp_path, capsys, section, key):
+    text = SCENARIO.format(controller="pid")
+    body = text.replace("[run]\n", section) if section.startswith("[run]") else section + text
+    start = time.perf_counter()
+    assert _run(tmp_path, body, "--no-plots") == 2
+    assert time.perf_counter() - start < 5.0
+    assert key in _one_line_error(capsys)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_huge_duration_on_the_command_line_is_one_line(tmp_path, capsys):
+    assert _run(tmp_path, SCENARIO.format(controller="pid"), "--duration", "1.8e308") == 2
+    assert "run.duration_s = inf is not finite" in _one_line_error(capsys)
+
+
+def test_a_run_that_would_not_fit_in_memory_is_refused_up_front(tmp_path, capsys, monkeypatch):
+    from piezoscan import validation
+
+    monkeypatch.setattr(validation, "available_memory_bytes", lambda: 1e9)
+    start = time.perf_counter()
+    assert _run(tmp_path, SCENARIO.format(controller="pid"), "--duration", "100") == 2
+    assert time.perf_counter() - start < 5.0
+    err = _one_line_error(capsys)
+    assert "the run needs about 3.66 GB of memory (5e+06 samples x 16 signals x 8 bytes, CSV " \
+           "output and figures;" in err
+    assert "allowed: 750 MB (75% of the 1 GB available)" in err
+    assert not (tmp_path / "o").exists()
+    from piezoscan.cli.simulate import memory_estimate
+    assert memory_estimate(10**7, "npz", False) < memory_estimate(10**7, "csv", True)
+
+
+def test_the_memory_estimate_bounds_what_a_run_allocates(tmp_path):
+    from piezoscan.cli.simulate import SIGNAL_BYTES, WORK_BYTES
+
+    s = _write(tmp_path, SCENARIO.format(controller="rmrac"))
+
+    def peak(fmt, duration):
+        args = ["simulate", str(s), "--out", str(tmp_path / fmt), "--no-plots", "--format", fmt,
+                "--duration", duration]
+        assert main(args) == 0  # compiled, imported and cached before measuring
+        tracemalloc.start()
+        assert main(args) == 0
+        used = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        return used
+
+    # Past one block of samples (65536), the memory per sample is what the estimate says.
+    per_sample = (peak("npz", "3") - peak("npz", "1.5")) / 75_000
+    assert 100 < per_sample < SIGNAL_BYTES + WORK_BYTES["npz"]
+    # CSV is written in blocks: no more than the estimate either (it was ~10x NPZ).
+    assert peak("csv", "0.4") < 20_000 * (SIGNAL_BYTES + WORK_BYTES["csv"]) + 10e6
+
+
+def test_a_diverging_run_is_an_error_and_writes_nothing(tmp_path, capsys):
+    text = SCENARIO.format(controller="rmrac") + \
+        "[controller.rmrac]\ninitial_gains = [1e12, 0.0, 0.0]\n"
+    assert _run(tmp_path, text) == 2
+    err = _one_line_error(capsys)
+    assert "the run diverged (|u| exceeds 1e+12 V from t = " in err and "nothing written" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_figure_that_fails_writes_nothing(tmp_path, capsys, monkeypatch):
+    # With plots on, a run could exit 2 ("Axis limits cannot be NaN or Inf") after writing
+    # its results: the figures are now rendered before any file is written.
+    import piezoscan.plots
+
+    class Broken:
+        def savefig(self, *args, **kwargs):
+            raise ValueError("Axis limits cannot be NaN or Inf")
+
+    monkeypatch.setattr(piezoscan.plots, "scenario_figures", lambda *a, **k: {"x": Broken()})
+    assert _run(tmp_path, SCENARIO.format(controller="pid"), "--duration", "0.01") == 2
+    assert "Axis limits cannot be NaN or Inf" in _one_line_error(capsys)
+    assert not (tmp_path / "o").exists()
+
+
+def test_numerical_warnings_never_come_before_an_error(tmp_path, capsys, monkeypatch):
+    from piezoscan.io.scenario import Scenario
+
+    def noisy_run(self):
+        with np.errstate(all="warn"):
+            np.float64(1.0) / np.float64(0.0)
+            np.sqrt(np.float64(-1.0))
+        raise ValueError("the run failed")
+
+    monkeypatch.setattr(Scenario, "run", noisy_run)
+    assert _run(tmp_path, SCENARIO.format(controller="pid")) == 2
+    assert _one_line_error(capsys).endswith("error: the run failed\n")
+
+
+def test_numerical_warnings_of_a_run_that_succeeds_come_after_it_once_each(tmp_path, capsys,
+                                                                           monkeypatch):
+    from piezoscan.io.scenario import Scenario
+
+    real = Scenario.run
+
+    def noisy_run(self):
+        with np.errstate(all="warn"):
+            for _ in range(3):
+                np.float64(1.0) / np.float64(0.0)
+        return real(self)
+
+    monkeypatch.setattr(Scenario, "run", noisy_run)
+    assert _run(tmp_path, SCENARIO.format(controller="pid"), "--no-plots") == 0
+    err = capsys.readouterr().err
+    assert err == "piezoscan simulate: warning: divide by zero encountered in scalar divide\n"
+
+
+def test_ctrl_c_and_a_closed_pipe_end_quietly(tmp_path, capsys, monkeypatch):
+    from piezoscan.io.scenario import Scenario
+
+    s = _write(tmp_path, SCENARIO.format(controller="pid"))
+
+    def interrupted(self):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(Scenario, "run", interrupted)
+        assert main(["simulate", str(s), "--no-plots", "--out", str(tmp_path / "o")]) == 130
+    assert capsys.readouterr().err == "piezoscan simulate: interrupted\n"
+
+    class ClosedPipe(io.StringIO):
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def fileno(self):
+            raise io.UnsupportedOperation("no file")
+
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    assert main(["simulate", "--example"]) == 141
+    assert capsys.readouterr().err == ""
+
+
+def test_a_bad_command_line_is_one_line(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "x.toml", "--duration", "abc"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err == ("piezoscan simulate: error: argument --duration: invalid float value: 'abc' "
+                   "(see piezoscan simulate --help)\n")

@@ -72,10 +72,19 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit status: 0 on success, 2 on bad input (one line on stderr, no traceback),
-        130 when interrupted.
+        The exit status: 0 on success, 2 on bad input (one line on stderr, no traceback,
+        nothing before it), 130 when interrupted, 141 when the output pipe closed (quietly).
     """
-    parser = build_parser()
+    from .errors import (
+        closed_pipe,
+        error_line,
+        flush_stdout,
+        held_warnings,
+        one_line_usage_errors,
+        show_warnings,
+    )
+
+    parser = one_line_usage_errors(build_parser())
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
@@ -84,14 +93,24 @@ def main(argv: list[str] | None = None) -> int:
     # Figures are built outside pyplot, so this matters only to code that uses pyplot.
     os.environ.setdefault("MPLBACKEND", "Agg")
     module = importlib.import_module(args._module)
-    try:
-        return int(module.run(args) or 0)
-    except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        print(f"piezoscan {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"piezoscan {args.command}: interrupted", file=sys.stderr)
-        return 130
+    name = f"piezoscan {args.command}"
+    with held_warnings() as caught:
+        try:
+            status = int(module.run(args) or 0)
+        except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError,
+                OverflowError) as exc:
+            return error_line(name, exc)
+        except MemoryError as exc:
+            return error_line(name, f"not enough memory ({exc or 'an allocation failed'})")
+        except KeyboardInterrupt:
+            print(f"{name}: interrupted", file=sys.stderr)
+            return 130
+        except BrokenPipeError:
+            return closed_pipe()
+    if not flush_stdout():
+        return closed_pipe()
+    show_warnings(name, caught)
+    return status
 
 
 if __name__ == "__main__":  # pragma: no cover

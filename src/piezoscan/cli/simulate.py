@@ -4,15 +4,23 @@ Writes into the output folder (``--out``, else ``[output] dir`` of the scenario,
 ``./<scenario name>_out``):
 
 - ``results.csv`` and/or ``results.npz``: every signal of the run (SI, see
-  :meth:`piezoscan.loop.LoopResult.to_csv`);
+  :meth:`piezoscan.loop.LoopResult.to_csv`; the NPZ names the units in its ``signals`` and
+  ``units`` arrays);
 - ``summary.json``: MACE, MRCE and RMS error on the true and on the measured displacement in the
-  scoring window, final RMRAC gains, saturation count, the scenario as read and the resolved
-  configuration (SI);
+  scoring window, final RMRAC gains, saturation count, the values the command line changed
+  (``overrides``, e.g. ``{"run.duration_s": 0.1}`` after ``--duration 0.1``; the top-level
+  ``duration_s`` is the one that ran), the scenario as read and the resolved configuration
+  (SI);
 - ``displacement.png``, ``error.png``, ``voltage.png`` and, for RMRAC, ``gains.png``.
 
 The tracking error is eq (45) of the paper: the reference model's output x_m minus the
 displacement, x (true) or y (measured). ``piezoscan simulate --example`` prints the commented
 example scenario to start from.
+
+Everything is checked before the run: the scenario (types, physical ranges), the output folder
+and the memory the run needs (:func:`memory_estimate`, refused in one line when it would not
+fit). A run that diverges (non-finite values) is an error, and the figures are rendered before
+any file is written, so a failed run leaves no partial results.
 """
 
 from __future__ import annotations
@@ -92,9 +100,17 @@ def _output_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
     return Path.cwd() / f"{Path(args.scenario).stem}_out"
 
 
-def _make_dir(out: Path) -> None:
+def _check_out(out: Path) -> None:
+    """``UsageError`` unless ``out`` is a folder or can be made one (checked before the run)."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"output folder {out} exists and is not a folder")
+    parent = next((p for p in out.parents if p.exists()), None)
+    if not out.exists() and parent is not None and not parent.is_dir():
+        raise UsageError(f"cannot create the output folder {out}: {parent} is not a folder")
+
+
+def _make_dir(out: Path) -> None:
+    _check_out(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -140,14 +156,121 @@ def print_summary(summary: dict[str, Any], name: str, files: list[Path], out: Pa
     print("\n".join(lines), file=stream)
 
 
+SIGNAL_BYTES = 8 * 16
+"""Bytes per sample of a run kept in memory: the record (13 signals), t, x_d and the mask."""
+WORK_BYTES = {"csv": 64, "npz": 32, "both": 64}
+"""Bytes per sample beyond the signals while the format is written (CSV: in blocks)."""
+PLOT_BYTES = 480
+"""Bytes per sample of the figures (matplotlib keeps copies of each line's data)."""
+DIVERGED = {"x": 1.0, "y": 1.0, "x_m": 1.0, "h": 1.0, "h_hat": 1.0, "u": 1e12, "u_a": 1e12}
+"""Bounds (m, V) past which a run is no nanopositioning run but an unstable loop."""
+
+
+def memory_estimate(n_samples: int, fmt: str, plots: bool) -> float:
+    """Peak memory of a ``simulate`` run of ``n_samples`` samples, bytes (an estimate).
+
+    The record of every signal (:data:`SIGNAL_BYTES` a sample), what writing ``fmt`` needs
+    (:data:`WORK_BYTES`) and, with ``plots``, the figures (:data:`PLOT_BYTES`), plus 300 MB
+    for the program itself.
+    """
+    per_sample = SIGNAL_BYTES + WORK_BYTES[fmt] + (PLOT_BYTES if plots else 0)
+    return 300e6 + n_samples * per_sample
+
+
+def check_request(scenario: Scenario, fmt: str, plots: bool,
+                  allowed_bytes: float | None = None) -> float:
+    """Refuse up front (``ValueError``, one line) a run that would not fit in memory."""
+    from ..validation import check_memory
+
+    n = scenario.n_samples
+    hint = "shorten run.duration_s or lower run.sample_rate_hz"
+    if plots:
+        hint += ", or --no-plots"
+    detail = (f"{n:.3g} samples x {SIGNAL_BYTES // 8} signals x 8 bytes, {fmt.upper()} output"
+              f"{' and figures' if plots else ''}; {hint}")
+    return check_memory("the run", memory_estimate(n, fmt, plots), detail, allowed_bytes)
+
+
+def check_finite_run(result: LoopResult) -> None:
+    """``UsageError`` (one line) when the run diverged: a non-finite sample, or a displacement
+    or voltage beyond :data:`DIVERGED`; nothing is written then."""
+    import numpy as np
+
+    bad = result.first_non_finite()
+    what = None if bad is None else f"{bad[0]} is not finite from t = {bad[1]:.6g} s"
+    for name, bound in DIVERGED.items():
+        big = np.abs(getattr(result, name)) > bound
+        if what is None and big.any():
+            unit = "V" if name.startswith("u") else "m"
+            what = f"|{name}| exceeds {bound:g} {unit} from t = {result.t[big.argmax()]:.6g} s"
+    if what is not None:
+        raise UsageError(f"the run diverged ({what}): the loop is unstable with these "
+                         "parameters; nothing written")
+
+
+def _render_figures(scenario: Scenario, result: LoopResult, name: str) -> dict[str, bytes]:
+    """The PNG figures of the run, rendered in memory (so a figure that fails writes nothing)."""
+    import io
+
+    from ..plots import scenario_figures
+
+    figs = scenario_figures(result, scenario.score_mask(result.t), title=name)
+    out = {}
+    for stem, fig in figs.items():
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=120, format="png")
+        out[f"{stem}.png"] = buf.getvalue()
+    return out
+
+
+def _document(args: argparse.Namespace, scenario: Scenario, summary: dict[str, Any],
+              overrides: dict[str, Any]) -> dict[str, Any]:
+    """Everything ``summary.json`` holds: the scores, what the command line changed, the
+    scenario as read and the configuration that ran (SI)."""
+    from .. import __version__
+    from ..io.scenario import config_as_dict
+
+    doc = {
+        "piezoscan": __version__,
+        "scenario_file": str(args.scenario),
+        **summary,
+        "overrides": overrides,
+        "scenario": scenario.data,
+        "config": config_as_dict(scenario.config),
+    }
+    if scenario.model_metadata is not None:
+        doc["model_metadata"] = scenario.model_metadata
+    return doc
+
+
+def _write(out: Path, fmt: str, result: LoopResult, doc: dict[str, Any],
+           figures: dict[str, bytes]) -> list[Path]:
+    """Write the signals, ``summary.json`` and the figures into ``out``; the files written."""
+    from ..io.json_out import json_safe
+
+    _make_dir(out)
+    files: list[Path] = []
+    if fmt in ("csv", "both"):
+        files.append(result.to_csv(out / "results.csv"))
+    if fmt in ("npz", "both"):
+        files.append(result.to_npz(out / "results.npz", units=True))
+    summary_path = out / "summary.json"
+    summary_path.write_text(json.dumps(json_safe(doc), indent=2, default=str) + "\n")
+    files.append(summary_path)
+    for name, png in figures.items():
+        (out / name).write_bytes(png)
+        files.append(out / name)
+    return files
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the scenario, write the signals, ``summary.json`` and the figures, print the summary.
 
-    ``args`` are the parsed options; returns the exit status.
+    Every check comes before the run (the scenario, the output folder, the memory the run
+    needs), and the run's results are checked (finite, not diverged) and its figures rendered
+    before anything is written. ``args`` are the parsed options; returns the exit status.
     """
-    from .. import __version__
-    from ..io.json_out import json_safe
-    from ..io.scenario import config_as_dict, example_text, load_scenario
+    from ..io.scenario import example_text, load_scenario
 
     if args.example:
         sys.stdout.write(example_text())
@@ -155,38 +278,24 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario is None:
         raise UsageError("give a SCENARIO.toml file (piezoscan simulate --example prints one)")
     scenario = load_scenario(args.scenario)
+    overrides: dict[str, Any] = {}
     if args.duration is not None:
         scenario = scenario.with_duration(args.duration)
+        overrides["run.duration_s"] = scenario.duration_s
     out = _output_dir(args, scenario)
+    _check_out(out)
     fmt = args.format or scenario.output.format
+    if args.format is not None:
+        overrides["output.format"] = fmt
     plots = scenario.output.plots and not args.no_plots
+    if args.no_plots and scenario.output.plots:
+        overrides["output.plots"] = False
+    check_request(scenario, fmt, plots)
 
     result = scenario.run()
+    check_finite_run(result)
     summary = summarize(scenario, result)
-
-    _make_dir(out)
-    files: list[Path] = []
-    if fmt in ("csv", "both"):
-        files.append(result.to_csv(out / "results.csv"))
-    if fmt in ("npz", "both"):
-        files.append(result.to_npz(out / "results.npz"))
-    doc = {
-        "piezoscan": __version__,
-        "scenario_file": str(args.scenario),
-        **summary,
-        "scenario": scenario.data,
-        "config": config_as_dict(scenario.config),
-    }
-    if scenario.model_metadata is not None:
-        doc["model_metadata"] = scenario.model_metadata
-    summary_path = out / "summary.json"
-    summary_path.write_text(json.dumps(json_safe(doc), indent=2, default=str) + "\n")
-    files.append(summary_path)
-    if plots:
-        from ..plots import save_figures, scenario_figures
-
-        figs = scenario_figures(result, scenario.score_mask(result.t),
-                                title=Path(args.scenario).stem)
-        files.extend(save_figures(figs, out, dpi=120))
+    figures = _render_figures(scenario, result, Path(args.scenario).stem) if plots else {}
+    files = _write(out, fmt, result, _document(args, scenario, summary, overrides), figures)
     print_summary(summary, str(args.scenario), files, out)
     return 0
