@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run every experiment, print Table I, write the figures and the JSON report."""
-    from .. import paper, plots
+    from .. import paper, paper_seeds, plots
 
     setup = paper.PaperSetup()
     if args.model:
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     ol, table = paper.reproduce(setup, progress=bar.advance)
     rep = paper.report(setup, ol, table)
     if args.seeds:
-        rep["table1_seeds"] = paper.table1_seeds(setup, args.seeds, progress=bar.advance)
+        rep["table1_seeds"] = paper_seeds.table1_seeds(setup, args.seeds, progress=bar.advance)
     rep["elapsed_s"] = time.perf_counter() - t0
 
     bar.advance("figures")
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     print(paper.format_table1(rep))
     if args.seeds:
         print()
-        print(paper.format_table1_seeds(rep))
+        print(paper_seeds.format_table1_seeds(rep))
     olr = rep["open_loop"]
     print(
         f"open loop: 10 Hz loop width {olr['loop_width_pct']['raw']:.2f} % raw [paper 11.6 %], "
