@@ -4,7 +4,9 @@
 - :mod:`~piezoscan.plots.paper`: the paper's figures (Figs. 2-5, 14-16, Table I);
 - :mod:`~piezoscan.plots.scenario`: a scenario run (``piezoscan simulate``);
 - :mod:`~piezoscan.plots.scan`: a raster scan (``piezoscan scan``);
-- :mod:`~piezoscan.plots.identify`: data against fit (``piezoscan identify``).
+- :mod:`~piezoscan.plots.identify`: data against fit (``piezoscan identify``);
+- :mod:`~piezoscan.plots.sweep`: a sweep's heat map, quantiles, draws and histogram, and
+  Table I over noise seeds (``piezoscan sweep``, ``reproduce --seeds``).
 
 Every figure function takes results and returns a :class:`matplotlib.figure.Figure` built
 outside pyplot, so no backend is ever switched; :func:`save` and :func:`save_figures` write them.
@@ -30,5 +32,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "save_image_png": ".scan",
     "hysteresis_fit_figure": ".identify",
     "stage_fit_figure": ".identify",
+    "sweep_figures": ".sweep",
+    "table1_seeds": ".sweep",
 })
 __all__ = __dir__()
