@@ -4,15 +4,24 @@ Measured records (:func:`piezoscan.identify.data.read_record`) and a scenario's 
 (:mod:`piezoscan.io.scenario_sections`) are both read with :func:`read_table`; the first row
 that is not all numbers, before any data row, is the header. :func:`read_matrix` turns a table
 into one array of numbers (the reference files); records convert their columns themselves.
+
+Records may be separated by commas, semicolons, tabs or white space (``delimiter=None`` finds
+out which from the first line), may start with a byte-order mark or be written in Latin-1, and
+may have a units row under the header (``units_row=True``): a second row with no number in it.
 """
 
 from __future__ import annotations
 
 import csv
+import io
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab", " ": "white space"}
+"""Separators :func:`read_table` recognises (``" "`` stands for any run of white space)."""
 
 
 @dataclass(frozen=True)
@@ -27,15 +36,27 @@ class CsvTable:
         The data rows (comment and blank lines skipped).
     lines : list of int
         1-based file line of each data row.
+    units : list of str or None
+        The units row under the header, when asked for and present.
+    delimiter : str
+        The separator the cells were split at (``" "``: white space).
     """
 
     header: list[str] | None
     rows: list[list[str]]
     lines: list[int]
+    units: list[str] | None = None
+    delimiter: str = ","
 
 
-def is_number(text: str) -> bool:
-    """Whether ``float`` reads ``text`` as a number."""
+DECIMAL_COMMA = re.compile(r"^[+-]?\d*,\d*(?:[eE][+-]?\d+)?$")
+"""A number written with a decimal comma (read so in a table not separated by commas)."""
+
+
+def is_number(text: str, decimal_comma: bool = False) -> bool:
+    """Whether ``float`` reads ``text`` as a number (or it is one with a decimal comma)."""
+    if decimal_comma and DECIMAL_COMMA.match(text) and text.strip(",+-"):
+        return True
     try:
         float(text)
     except ValueError:
@@ -43,8 +64,58 @@ def is_number(text: str) -> bool:
     return True
 
 
-def read_table(path: Path, *, blank_is_number: bool = True) -> CsvTable:
-    """Read a comma-separated file into text cells.
+def _text(path: Path) -> str:
+    """The file's text: UTF-8 (a byte-order mark dropped), else Latin-1 (one byte a character)."""
+    raw = path.read_bytes()
+    if b"\x00" in raw:
+        raise ValueError(f"{path.name}: holds NUL bytes: a binary file, not a text table")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
+def sniff_delimiter(line: str) -> str:
+    """The separator of a table from its first line: tab, semicolon, comma, else white space."""
+    for d in ("\t", ";", ","):
+        if d in line:
+            return d
+    return " "
+
+
+def _split_space(line: str) -> list[str]:
+    """Cells of a white-space separated line; a ``[unit]`` or ``(unit)`` joins the cell before."""
+    cells: list[str] = []
+    for tok in line.split():
+        if cells and tok[:1] in "[(" and tok[-1:] in "])":
+            cells[-1] = f"{cells[-1]} {tok}"
+        else:
+            cells.append(tok)
+    return cells
+
+
+def _rows(text: str, delimiter: str):
+    """(line number, cells) of every line of ``text``."""
+    if delimiter == " ":
+        for lineno, line in enumerate(text.splitlines(), start=1):
+            yield lineno, _split_space(line)
+        return
+    reader = csv.reader(io.StringIO(text, newline=""), delimiter=delimiter)
+    try:
+        for lineno, row in enumerate(reader, start=1):
+            yield lineno, row
+    except csv.Error as exc:
+        raise ValueError(f"not a readable table ({exc})") from None
+
+
+def read_table(
+    path: Path,
+    *,
+    blank_is_number: bool = True,
+    delimiter: str | None = ",",
+    units_row: bool = False,
+) -> CsvTable:
+    """Read a comma-separated (or other delimited) file into text cells.
 
     Parameters
     ----------
@@ -53,28 +124,50 @@ def read_table(path: Path, *, blank_is_number: bool = True) -> CsvTable:
     blank_is_number : bool
         Whether an empty cell counts as a number when telling the header from data (a missing
         sample of a record). When not, a first row with an empty cell is the header.
+    delimiter : str or None
+        Cell separator, one of :data:`DELIMITERS`; None finds it from the first line that is
+        not a comment.
+    units_row : bool
+        Take a row right under the header that holds no number as the units row.
 
     Returns
     -------
     CsvTable
-        Header (or None), data rows and their file lines.
+        Header (or None), data rows, their file lines, units row and separator.
+
+    Raises
+    ------
+    ValueError
+        For a binary file or one the CSV parser cannot split, naming the file.
     """
+    text = _text(Path(path))
+    if delimiter is None:
+        first = next((ln for ln in text.splitlines() if ln.strip()
+                      and not ln.strip().startswith("#")), "")
+        delimiter = sniff_delimiter(first)
     rows: list[list[str]] = []
     lines: list[int] = []
     header: list[str] | None = None
-    with path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.reader(fh), start=1):
+    units: list[str] | None = None
+    comma = delimiter != ","
+    try:
+        for lineno, row in _rows(text, delimiter):
             cells = [c.strip() for c in row]
             if not any(cells) or cells[0].startswith("#"):
                 continue
-            if header is None and not rows and not all(
-                is_number(c) or (blank_is_number and c == "") for c in cells
-            ):
+            numbers = [is_number(c, comma) or (blank_is_number and c == "") for c in cells]
+            if header is None and not rows and not all(numbers):
                 header = cells
+                continue
+            if units_row and header is not None and units is None and not rows \
+                    and not any(is_number(c, comma) for c in cells):
+                units = cells
                 continue
             rows.append(cells)
             lines.append(lineno)
-    return CsvTable(header, rows, lines)
+    except ValueError as exc:
+        raise ValueError(f"{Path(path).name}: {exc}") from None
+    return CsvTable(header, rows, lines, units, delimiter)
 
 
 def read_matrix(path: Path) -> np.ndarray:

@@ -32,6 +32,7 @@ Layout (every number SI; the units tables say so and are checked on reading)::
 
     [[sources]]                         # the data files the model came from
     file = "loop.csv"  kind = "hysteresis"  columns = [...]  units = [...]  samples = ...
+    units_from = [...]  u_limits_v = [0.0, 150.0]  forced = false  sha256 = "..."
 
     [fit.actuator]  [fit.stage]         # fit quality: RMSE, std errors, correlations, ...
 
@@ -63,7 +64,8 @@ STAGE_UNITS = {"a0": "1/s^2", "a1": "1/s", "b0": "m/(V s^2)", "b1": "per unit of
 """SI unit of each coefficient of eq (41)."""
 _MODAL = ("natural_frequency_hz", "damping_ratio", "dc_gain_m_per_v")
 _SOURCE_KEYS = {"file": str, "kind": str, "columns": list, "units": list, "samples": int,
-                "sha256": str, "through_actuator": bool}
+                "sha256": str, "through_actuator": bool, "units_from": list,
+                "u_limits_v": list, "forced": bool}
 _TOP = ("format", "version", "description", "actuator", "stage", "sources", "fit")
 
 
@@ -101,6 +103,8 @@ class _Reader:
         v = t[key]
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.fail(f"{where}{key}", f"expected a number, got {v!r} ({type(v).__name__})")
+        if isinstance(v, int) and not -1e308 < v < 1e308:
+            raise self.fail(f"{where}{key}", "the integer is beyond the range of a float")
         return self.check(f"{where}{key}", check_finite, v)
 
     def typed(self, t: dict, key: str, kind: type, where: str, default: Any = None) -> Any:
