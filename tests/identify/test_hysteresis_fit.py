@@ -107,3 +107,16 @@ def test_an_absent_asymmetry_is_flagged_as_undetermined(sine):
     fit = fit_hysteresis(hysteresis_record(true, u, FS, NOISE, 4), seed=4, global_budget=5)
     assert abs(fit.params.delta) < 4 * fit.std_errors["delta"]
     assert any(p.startswith("delta: relative std error") for p in fit.poorly_determined)
+
+
+def test_a_global_search_candidate_with_non_finite_h_is_not_the_start():
+    # Was: scipy's "Initial guess is outside of provided bounds": the global search's best
+    # candidate (finite on the decimated record) gave a non-finite h on the whole record.
+    _, u = generate("staircase", 5e3, duration=1.0)
+    rec = hysteresis_record(BoucWenParams(), u, 5e3, 1e-9, 4)
+    fit = fit_hysteresis(rec, seed=2)
+    assert np.all(np.isfinite(fit.x_fit))
+    assert fit.rmse == pytest.approx(1e-9, rel=0.2)
+    for name in ("kv", "A", "delta"):
+        assert getattr(fit.params, name) == pytest.approx(getattr(BoucWenParams(), name),
+                                                          rel=0.01)

@@ -215,26 +215,41 @@ def _global_search(
 
     The search runs on every ``k``-th sample with kv and x0 solved linearly for each candidate
     (variable projection), for ``budget`` generations from a Sobol population seeded by
-    ``seed``. Returns q with kv and x0 still to be set (:func:`_solve_linear`).
+    ``seed``; a candidate whose h is not finite costs infinity. The start is the best
+    candidate whose h is finite on the whole record too (a stiff candidate can be finite on
+    the decimated record only), else the paper's parameters. Returns q with kv and x0 still
+    to be set (:func:`_solve_linear`).
     """
 
     def vp_cost(z: np.ndarray) -> float:
         h = prob.h(with_linear(z))
+        if not np.all(np.isfinite(h)):
+            return np.inf
         kv, x0 = prob.linear_kv_x0(h)
         r = (kv * prob.u + x0 + h - prob.x)[prob.mask]
-        return float(np.dot(r, r))
+        cost = float(np.dot(r, r))
+        return cost if np.isfinite(cost) else np.inf
 
-    with prob.decimated(k):
+    with prob.decimated(k), np.errstate(all="ignore"):
         de = differential_evolution(
             vp_cost, list(zip(lo[SIMULATED], hi[SIMULATED], strict=True)), seed=seed,
             maxiter=budget, popsize=8, tol=1e-8, polish=False, init="sobol", updating="deferred",
         )
-    return with_linear(de.x)
+    candidates = [de.x] + [de.population[i] for i in np.argsort(de.population_energies)]
+    for z in candidates:
+        q = with_linear(z)
+        if np.all(np.isfinite(prob.h(q))):
+            return q
+    return inside(prob.to_q(theta_of(BoucWenParams(delta_form=prob.form))), lo, hi)
 
 
 def _solve_linear(prob: FitProblem, q0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
     """Set kv and x0 of the start ``q0`` in place, by linear least squares on the record."""
-    kv, x0 = prob.linear_kv_x0(prob.h(q0))
+    h = prob.h(q0)
+    if not np.all(np.isfinite(h)):
+        raise ValueError("the hysteresis model cannot be simulated from the starting point "
+                         "(h is not finite): the record does not look like a piezo loop")
+    kv, x0 = prob.linear_kv_x0(h)
     q0[Q_KV] = inside(kv / prob.kv_s, lo[Q_KV], hi[Q_KV])
     q0[Q_X0] = inside(x0 / H_REF, lo[Q_X0], hi[Q_X0])
 
@@ -294,6 +309,9 @@ def _report(
     x_fit = actuator_displacement(params.as_array(), prob.u, prob.h(q))
     res = (rec.x - x_fit)[prob.mask]
     rmse = float(np.sqrt(np.mean(res**2)))
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(std)) and np.isfinite(rmse)):
+        raise ValueError("the hysteresis fit did not converge to finite values: the record "
+                         "does not look like a piezo loop")
     lw_m, lw_f = _loop_widths(rec, x_fit)
     return HysteresisFit(
         params=params,

@@ -141,7 +141,11 @@ class FitProblem:
                 qm[j] -= step
                 J[:, j] = ((self.h(qp) - self.h(qm)) / (2 * step) / RES_SCALE)[m]
             else:
-                J[:, j] = ((self.h(qp) - h0) / step / RES_SCALE)[m]
+                col = (self.h(qp) - h0) / step
+                if not np.all(np.isfinite(col)):  # a stiff neighbour: difference backwards
+                    qp[j] -= 2 * step
+                    col = (h0 - self.h(qp)) / step
+                J[:, j] = (col / RES_SCALE)[m]
         return J
 
 

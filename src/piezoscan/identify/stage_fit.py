@@ -17,13 +17,18 @@ FRF: the H1 estimate Pux / Puu by Welch averaging (:func:`scipy.signal.csd`,
 :func:`scipy.signal.welch`), kept where the input is excited and the coherence is high, then a
 least-squares fit on the complex FRF of the exactly (ZOH) discretised second-order model (at
 1.3 kHz and 50 kHz the hold adds 4-5 degrees of phase, which a continuous model would turn into
-a damping error); the half-power bandwidth of |H| is reported as an independent check of zeta.
+a damping error) times a delay exp(-j 2 pi f tau) (:mod:`.frf`). The delay is fitted, or fixed
+at the sensor's known latency: left out, one sample of latency at 50 kHz (7 degrees at 1 kHz)
+would bias the fitted damping by about -15 % (-28 % at three samples), as the fit bends the
+resonance to explain the extra phase. The half-power bandwidth of |H| is an independent check
+of zeta; when it disagrees with the fit, or the FRF residual is large, the fit carries a
+warning (:attr:`StageFit.warnings`): the model does not describe the data.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import signal
@@ -33,11 +38,22 @@ from ..hysteresis import BoucWenParams, actuator_displacement, simulate_hysteres
 from ..io.model_file import STAGE_UNITS as EQ41_UNITS
 from ..stage import StageParams, modal_coefficients
 from .data import Record, validate
+from .frf import delay_guess, estimate_frf, half_power, period_samples, zoh_frf
+
+__all__ = ["STAGE_NAMES", "STAGE_UNITS", "StageFit", "delay_guess", "estimate_frf", "fit_frf",
+           "fit_step", "half_power", "log_decrement", "period_samples", "stage_input",
+           "step_response", "zoh_frf"]
 
 STAGE_NAMES = ("wn", "zeta", "gain")
 """Modal parameters, in the order of the matrices of a :class:`StageFit`."""
 STAGE_UNITS = {"wn": "rad/s", "zeta": "1", "gain": "m/V", **EQ41_UNITS}
 """SI unit of the modal parameters and of the coefficients of eq (41) (the model file's)."""
+MAX_RELATIVE_RESIDUAL = 0.05
+"""RMS relative FRF error (or step residual over the step) above which a fit is flagged."""
+MAX_HALF_POWER_DISAGREEMENT = 0.15
+"""Relative difference of the fitted and the half-power damping above which a fit is flagged."""
+DELAY_BOUNDS = (-2.0, 100.0)
+"""Range of a fitted delay, samples (slightly negative allowed, so 0 is not at a bound)."""
 
 
 @dataclass
@@ -64,6 +80,12 @@ class StageFit:
         Step: the log-decrement guess. FRF: the half-power-bandwidth estimate.
     curves : dict
         Arrays for plots (step: t, x, x_fit; FRF: f, H, H_fit, coherence, used).
+    delay : float
+        Measurement delay of the FRF model, s (0 for a step fit).
+    delay_fitted : bool
+        Whether the delay was fitted (else fixed at a given value).
+    warnings : list of str
+        Why the model may not fit the data (large residual, half-power check disagrees).
     """
 
     params: StageParams
@@ -78,6 +100,10 @@ class StageFit:
     first_guess: dict
     record: Record
     curves: dict = field(repr=False, default_factory=dict)
+    delay: float = 0.0
+    delay_fitted: bool = False
+    warnings: list = field(default_factory=list)
+    delay_correlation: dict = field(default_factory=dict)
 
     @property
     def natural_frequency_hz(self) -> float:
@@ -96,6 +122,10 @@ class StageFit:
             "poorly_determined": list(self.poorly_determined),
             "first_guess": {k: float(v) for k, v in self.first_guess.items()},
             "b1_identified": False,
+            "delay_s": self.delay,
+            "delay_fitted": self.delay_fitted,
+            "delay_correlation": dict(self.delay_correlation),
+            "warnings": list(self.warnings),
         }
 
 
@@ -126,7 +156,7 @@ def stage_input(rec: Record, actuator: BoucWenParams, u_rest: float | None = Non
     p = actuator.as_array()
     h = simulate_hysteresis(p, np.concatenate([[u0], u]), rec.sample_time, 0.0)[1:]
     v = actuator_displacement(p, u, h) / actuator.kv
-    return Record(rec.t, v, rec.x, rec.source, rec.columns, rec.units, rec.lines)
+    return replace(rec, u=v)
 
 
 def step_response(t: np.ndarray, wn: float, zeta: float) -> np.ndarray:
@@ -136,25 +166,26 @@ def step_response(t: np.ndarray, wn: float, zeta: float) -> np.ndarray:
     return 1.0 - e * (np.cos(wd * t) + zeta / math.sqrt(1.0 - zeta * zeta) * np.sin(wd * t))
 
 
-def zoh_frf(f_hz: np.ndarray, wn: float, zeta: float, gain: float, sample_time: float):
-    """FRF of the ZOH-discretised eq (10) at frequencies ``f_hz`` (x[k] before the update)."""
-    Ad, Bd = StageParams(**modal_coefficients(wn, zeta, gain)).discretize(sample_time)
-    z = np.exp(2j * np.pi * np.asarray(f_hz) * sample_time)
-    det = (z - Ad[0, 0]) * (z - Ad[1, 1]) - Ad[0, 1] * Ad[1, 0]
-    return ((z - Ad[1, 1]) * Bd[0, 0] + Ad[0, 1] * Bd[1, 0]) / det
-
-
 def _covariance(sol, n_par: int) -> tuple[np.ndarray, float]:
+    """s^2 (J^T J)^-1 of a least-squares solution, and s^2."""
     J = sol.jac
     r = sol.fun
     s2 = float(np.dot(r, r)) / max(1, r.shape[0] - n_par)
     return np.linalg.pinv(J.T @ J) * s2, s2
 
 
-def _finish(method, rec, wn, zeta, gain, cov_modal, b1, rmse, guess, curves) -> StageFit:
+def _finish(method, rec, wn, zeta, gain, cov_all, b1, rmse, guess, curves) -> StageFit:
+    """The fit of modal values: standard errors, correlations, flags (a 4th row: the delay)."""
+    if not all(math.isfinite(v) for v in (wn, zeta, gain, rmse)) \
+            or not np.all(np.isfinite(cov_all)):
+        raise ValueError(f"the {method} fit did not converge to finite values: the record does "
+                         "not look like a second-order stage response")
+    d_all = np.sqrt(np.clip(np.diag(cov_all), 0.0, None))
+    d_all = np.where(d_all > 0, d_all, 1.0)
+    corr_all = np.clip(cov_all / np.outer(d_all, d_all), -1.0, 1.0)
+    cov_modal = cov_all[:3, :3]
     std = np.sqrt(np.clip(np.diag(cov_modal), 0.0, None))
-    d = np.where(std > 0, std, 1.0)
-    corr = np.clip(cov_modal / np.outer(d, d), -1.0, 1.0)
+    corr = corr_all[:3, :3].copy()
     np.fill_diagonal(corr, 1.0)
     # a0 = wn^2, a1 = 2 zeta wn, b0 = gain wn^2: linearised map of the covariance.
     T = np.array([[2 * wn, 0.0, 0.0], [2 * zeta, 2 * wn, 0.0], [2 * gain * wn, 0.0, wn * wn]])
@@ -170,13 +201,19 @@ def _finish(method, rec, wn, zeta, gain, cov_modal, b1, rmse, guess, curves) -> 
             reasons.append(f"relative std error {100 * std[i] / abs(values[k]):.3g} %")
         others = [f"{STAGE_NAMES[j]} ({corr[i, j]:+.3f})" for j in range(3)
                   if j != i and abs(corr[i, j]) > 0.95]
+        if cov_all.shape[0] > 3 and abs(corr_all[i, 3]) > 0.95:
+            others.append(f"delay ({corr_all[i, 3]:+.3f})")
         if others:
             reasons.append("correlated with " + ", ".join(others))
         if reasons:
             flagged.append(f"{k}: " + "; ".join(reasons))
     params = StageParams(**modal_coefficients(wn, zeta, gain), b1=b1)
-    return StageFit(params, method, wn, zeta, gain, errors, corr, flagged, rmse, guess, rec,
-                    curves)
+    fit = StageFit(params, method, wn, zeta, gain, errors, corr, flagged, rmse, guess, rec,
+                   curves)
+    if cov_all.shape[0] > 3:
+        fit.std_errors["delay"] = float(math.sqrt(max(cov_all[3, 3], 0.0)))
+        fit.delay_correlation = {k: float(corr_all[i, 3]) for i, k in enumerate(STAGE_NAMES)}
+    return fit
 
 
 def _find_step(rec: Record) -> tuple[int, float, float]:
@@ -290,80 +327,6 @@ def fit_step(rec: Record, b1: float = StageParams().b1) -> StageFit:
     return _finish("step", rec, wn, zeta, gain, cov, b1, rmse, guess, curves)
 
 
-def period_samples(u: np.ndarray, tol: float = 1e-6) -> int | None:
-    """Period of an exactly periodic record in samples (at least 2 periods), else None."""
-    u = np.asarray(u, dtype=float)
-    n = u.shape[0]
-    v = u - u.mean()
-    if not np.any(v):
-        return None
-    spec = np.fft.rfft(v, 2 * n)
-    ac = np.fft.irfft(np.abs(spec) ** 2)[: n // 2 + 1]
-    ac /= ac[0]
-    for lag in np.flatnonzero(ac[1:] > 0.5 * (1 - np.arange(1, ac.shape[0]) / n)) + 1:
-        if np.max(np.abs(u[lag:] - u[:-lag])) <= tol * float(np.ptp(u)):
-            return int(lag)
-    return None
-
-
-def estimate_frf(
-    rec: Record, nperseg: int | None = None, period: int | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """H1 estimate of the FRF from u to x by Welch averaging.
-
-    A periodic input (a multisine) is averaged over whole periods with a rectangular window,
-    after dropping the first period (the start-up transient): no leakage. Any other input
-    (a chirp) uses Hann windows of about 3 Hz resolution with 50 % overlap. ``period``
-    (samples) overrides the detection of the period (:func:`period_samples`), e.g. when the
-    input was made from a periodic voltage by :func:`stage_input`.
-
-    Returns
-    -------
-    f, H, coherence, Puu : ndarray
-        Frequencies (Hz), complex FRF (m/V), coherence and input PSD (V^2/Hz).
-    """
-    fs = 1.0 / rec.sample_time
-    u, x = rec.u, rec.x
-    window = "hann"
-    noverlap = None
-    if period is None and nperseg is None:
-        period = period_samples(u)
-    if period is not None and u.shape[0] >= 3 * period:
-        nperseg, window, noverlap = period, "boxcar", 0
-        u, x = u[period:], x[period:]
-    elif nperseg is None:
-        nperseg = int(min(rec.n // 3, 2 ** round(math.log2(fs / 3.0))))
-        nperseg = max(nperseg, 64)
-    kw = dict(fs=fs, nperseg=nperseg, window=window, noverlap=noverlap, detrend="constant")
-    f, Puu = signal.welch(u, **kw)
-    _, Pux = signal.csd(u, x, **kw)
-    _, Pxx = signal.welch(x, **kw)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        H = Pux / Puu
-        coh = np.abs(Pux) ** 2 / (Puu * Pxx)
-    return f, H, np.nan_to_num(coh), Puu
-
-
-def half_power(f: np.ndarray, mag: np.ndarray) -> tuple[float, float, float]:
-    """(peak frequency, lower, upper half-power frequency) of a resonance in ``|H|`` (Hz).
-
-    The crossings of peak / sqrt(2) are interpolated linearly.
-    """
-    i = int(np.argmax(mag))
-    level = mag[i] / math.sqrt(2.0)
-    j = i
-    while j > 0 and mag[j] > level:
-        j -= 1
-    k = i
-    while k < mag.shape[0] - 1 and mag[k] > level:
-        k += 1
-    if mag[j] > level or mag[k] > level:
-        raise ValueError("the resonance peak is not resolved: its half-power band leaves the data")
-    f1 = f[j] + (level - mag[j]) * (f[j + 1] - f[j]) / (mag[j + 1] - mag[j])
-    f2 = f[k - 1] + (level - mag[k - 1]) * (f[k] - f[k - 1]) / (mag[k] - mag[k - 1])
-    return float(f[i]), float(f1), float(f2)
-
-
 def fit_frf(
     rec: Record,
     b1: float = StageParams().b1,
@@ -372,8 +335,9 @@ def fit_frf(
     min_coherence: float = 0.8,
     band: tuple[float, float] | None = None,
     period: int | None = None,
+    delay: float | None = None,
 ) -> StageFit:
-    """Fit (wn, zeta, gain) to the FRF of a chirp or multisine record.
+    """Fit (wn, zeta, gain) and a measurement delay to the FRF of a chirp or multisine record.
 
     Parameters
     ----------
@@ -391,49 +355,115 @@ def fit_frf(
         maximum).
     period : int, optional
         Period of a periodic input in samples (default: detected; see :func:`estimate_frf`).
+    delay : float, optional
+        Latency of the measurement, s (>= 0, e.g. the sensor's known delay), fixed in the fit;
+        default: fitted along with the modal parameters.
 
     Returns
     -------
     StageFit
+        With :attr:`StageFit.warnings` when the residual is large or the half-power check
+        disagrees with the fitted damping.
     """
     validate(rec)
     if float(np.ptp(rec.u)) == 0.0:
         raise ValueError("the voltage is constant: no frequency response to estimate")
-    f, H, coh, Puu = estimate_frf(rec, nperseg, period)
+    dt = rec.sample_time
+    if delay is not None and not 0.0 <= delay <= DELAY_BOUNDS[1] * dt:
+        raise ValueError(f"delay = {delay!r} s is outside [0, {DELAY_BOUNDS[1] * dt:g}] s "
+                         f"({DELAY_BOUNDS[1]:g} samples)")
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        f, H, coh, Puu = estimate_frf(rec, nperseg, period)
     excited = Puu > 1e-2 * Puu[1:].max()
     if band is not None:
         excited &= (f >= band[0]) & (f <= band[1])
-    used = excited & (coh >= min_coherence) & (f > 0)
+    used = excited & (coh >= min_coherence) & (f > 0) & np.isfinite(H)
     if used.sum() < 8:
         raise ValueError(
             f"only {int(used.sum())} frequencies are excited with coherence >= {min_coherence:g}: "
             "use a longer or stronger chirp/multisine"
         )
     fu, Hu = f[used], H[used]
+    guess = _frf_guess(fu, Hu, dt, delay)
+    q, cov, rmse = _frf_least_squares(fu, Hu, dt, guess, delay)
+    wn, zeta, gain = (q[:3] * np.array([guess["wn"], guess["zeta"], guess["gain"]])).tolist()
+    tau = q[3] * dt if delay is None else float(delay)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        h_fit = zoh_frf(np.where(f > 0, f, 1e-9), wn, zeta, gain, dt, tau)
+    curves = {"f": f, "H": H, "H_fit": h_fit, "coherence": coh, "used": used, "Puu": Puu}
+    fit = _finish("frf", rec, wn, zeta, gain, cov, b1, rmse, guess, curves)
+    fit.delay, fit.delay_fitted = tau, delay is None
+    fit.warnings = _frf_warnings(fit, fu)
+    return fit
+
+
+def _frf_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, delay: float | None) -> dict:
+    """First guess: the half-power band for wn, zeta and gain, the phase slope for the delay."""
     fp, f1, f2 = half_power(fu, np.abs(Hu))
     z_hp = (f2 - f1) / (2.0 * fp)
+    if not 0.0 < z_hp < 1.0:
+        raise ValueError(f"the half-power band of the resonance gives zeta = {z_hp:.3g}: not "
+                         "an underdamped mode")
     wn0 = 2 * math.pi * fp / math.sqrt(max(1e-6, 1 - 2 * z_hp**2))
     g0 = float(np.abs(Hu).max()) * 2 * z_hp * math.sqrt(1 - z_hp**2)
-    guess = {"wn": wn0, "zeta": z_hp, "gain": g0, "zeta_half_power": z_hp,
-             "f_peak_hz": fp}
-    dt = rec.sample_time
-    scale = np.array([wn0, z_hp, g0])
+    guess = {"wn": wn0, "zeta": z_hp, "gain": g0, "zeta_half_power": z_hp, "f_peak_hz": fp,
+             "f_half_power_low_hz": f1, "f_half_power_high_hz": f2}
+    if delay is None:
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            tau = delay_guess(fu, Hu / zoh_frf(fu, wn0, z_hp, g0, dt))
+        lo, hi = DELAY_BOUNDS
+        guess["delay_samples"] = float(np.clip(tau / dt, lo + 0.5, hi - 0.5)) \
+            if math.isfinite(tau) else 0.0
+    return guess
+
+
+def _frf_least_squares(fu, Hu, dt, guess, delay):
+    """Least squares on the relative complex error: (q, covariance of the values, rms)."""
+    scale = np.array([guess["wn"], guess["zeta"], guess["gain"]])
     w = 1.0 / np.abs(Hu)
+    fit_delay = delay is None
 
     def res(q):
-        wn, zeta, gain = q * scale
-        e = (zoh_frf(fu, wn, zeta, gain, dt) - Hu) * w
+        wn, zeta, gain = q[:3] * scale
+        tau = q[3] * dt if fit_delay else delay
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            e = (zoh_frf(fu, wn, zeta, gain, dt, tau) - Hu) * w
         return np.concatenate([e.real, e.imag])
 
-    lo = np.array([0.5, 1e-4 / z_hp, 1e-3])
-    hi = np.array([2.0, 0.99 / z_hp, 1e3])
-    sol = least_squares(res, np.ones(3), bounds=(lo, hi), x_scale="jac", xtol=1e-12,
-                        ftol=1e-12)
-    cov_q, s2 = _covariance(sol, 3)
-    cov = cov_q * np.outer(scale, scale)
-    wn, zeta, gain = (sol.x * scale).tolist()
-    rmse = float(np.sqrt(np.mean(np.abs(sol.fun[: fu.shape[0]] + 1j * sol.fun[fu.shape[0]:])
-                                 ** 2)))
-    curves = {"f": f, "H": H, "H_fit": zoh_frf(np.where(f > 0, f, 1e-9), wn, zeta, gain, dt),
-              "coherence": coh, "used": used}
-    return _finish("frf", rec, wn, zeta, gain, cov, b1, rmse, guess, curves)
+    z = guess["zeta"]
+    lo = [0.5, 1e-4 / z, 1e-3]
+    hi = [2.0, 0.99 / z, 1e3]
+    q0 = [1.0, 1.0, 1.0]
+    if fit_delay:
+        lo, hi, q0 = lo + [DELAY_BOUNDS[0]], hi + [DELAY_BOUNDS[1]], q0 + [guess["delay_samples"]]
+    sol = least_squares(res, np.array(q0), bounds=(np.array(lo), np.array(hi)), x_scale="jac",
+                        xtol=1e-12, ftol=1e-12)
+    cov_q, _ = _covariance(sol, len(q0))
+    sc = np.concatenate([scale, [dt]]) if fit_delay else scale
+    cov = cov_q * np.outer(sc, sc)
+    n = fu.shape[0]
+    rmse = float(np.sqrt(np.mean(np.abs(sol.fun[:n] + 1j * sol.fun[n:]) ** 2)))
+    return np.concatenate([sol.x, [0.0]]) if not fit_delay else sol.x, cov, rmse
+
+
+def _frf_warnings(fit: StageFit, fu: np.ndarray) -> list[str]:
+    """Why the fitted model may not describe the FRF: the residual, the half-power check."""
+    out = []
+    if fit.rmse > MAX_RELATIVE_RESIDUAL:
+        out.append(f"the model does not fit the FRF: RMS relative error {100 * fit.rmse:.3g} % "
+                   f"(> {100 * MAX_RELATIVE_RESIDUAL:g} %): a second mode, a latency the "
+                   "model lacks, or a noisy estimate")
+    g = fit.first_guess
+    z_hp = g["zeta_half_power"]
+    diff = fit.zeta / z_hp - 1.0
+    if abs(diff) > MAX_HALF_POWER_DISAGREEMENT:
+        lines = int(np.count_nonzero((fu >= g["f_half_power_low_hz"])
+                                     & (fu <= g["f_half_power_high_hz"])))
+        why = (f"; the half-power band holds only {lines} frequencies: use a finer resolution"
+               if lines < 5 else "")
+        out.append(f"the half-power check disagrees: zeta {fit.zeta:.4g} fitted, {z_hp:.4g} from "
+                   f"the half-power bandwidth ({100 * diff:+.3g} %){why}")
+    if fit.delay_fitted and fit.delay < -0.5 * fit.record.sample_time:
+        out.append(f"the fitted delay is negative ({fit.delay / fit.record.sample_time:.3g} "
+                   "samples): the displacement leads the voltage (misaligned columns?)")
+    return out
