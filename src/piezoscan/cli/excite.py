@@ -7,6 +7,9 @@ from pathlib import Path
 
 from ..identify.excitation_kinds import DEFAULTS, KINDS
 
+_UNITS = {"amplitude": " V", "offset": " V", "duration": " s", "frequency": " Hz",
+          "f_low": " Hz", "f_high": " Hz", "delay": " s"}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the command's options on ``parser``."""
@@ -32,21 +35,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Generate the signal, check it against the amplifier limits, write the CSV.
+    """Check the output path, generate the signal, check it against the amplifier limits,
+    write the CSV and say what was used.
 
     ``args`` are the parsed options; returns the exit status.
     """
     from ..identify.excitation import generate, write_csv
     from ..stage import AmplifierParams
+    from .scan import emit
 
-    amp = AmplifierParams(u_min=args.u_min, u_max=args.u_max)
-    opts = {k: getattr(args, k) for k in ("amplitude", "offset", "duration", "frequency",
-                                          "f_low", "f_high", "delay", "levels")}
-    t, u = generate(args.kind, args.rate, amplifier=amp, **opts)
     out = Path(args.out)
     if not out.parent.is_dir():
         raise ValueError(f"output folder {str(out.parent)!r} does not exist")
+    if out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is a folder, not a file")
+    amp = AmplifierParams(u_min=args.u_min, u_max=args.u_max)
+    given = {k: getattr(args, k) for k in ("amplitude", "offset", "duration", "frequency",
+                                           "f_low", "f_high", "delay", "levels")}
+    t, u = generate(args.kind, args.rate, amplifier=amp, **given)
     write_csv(out, t, u)
-    print(f"wrote {out}: {args.kind}, {t.shape[0]} samples at {args.rate:g} Hz, "
-          f"{u.min():.4g} to {u.max():.4g} V")
+    used = {**DEFAULTS[args.kind], **{k: v for k, v in given.items() if v is not None}}
+    settings = ", ".join(f"{k} {v:g}{_UNITS.get(k, '')}" for k, v in used.items())
+    emit([f"wrote {out}: {args.kind}, {t.shape[0]} samples at {args.rate:g} Hz, "
+          f"{u.min():.4g} to {u.max():.4g} V",
+          f"  {settings}; amplifier {args.u_min:g} to {args.u_max:g} V"])
     return 0

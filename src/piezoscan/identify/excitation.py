@@ -16,7 +16,6 @@ voltage limits (default 0-150 V): a signal that would leave them is refused, nev
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -24,7 +23,13 @@ import numpy as np
 from scipy import signal
 
 from ..stage import AmplifierParams
-from ..validation import check_int_range, check_positive, check_range, check_sample_count
+from ..validation import (
+    check_int_range,
+    check_memory,
+    check_positive,
+    check_range,
+    check_sample_count,
+)
 from .excitation_kinds import DEFAULTS, KINDS
 
 
@@ -91,12 +96,27 @@ def generate(
     """
     opts = _options(kind, amplitude=amplitude, offset=offset, duration=duration,
                     frequency=frequency, f_low=f_low, f_high=f_high, delay=delay, levels=levels)
-    a = check_range("amplitude", opts["amplitude"], 0.0, low_open=True)
-    off = check_range("offset", opts["offset"])
+    a = check_range("amplitude", opts["amplitude"], 0.0, 1e4, low_open=True)
+    off = check_range("offset", opts["offset"], -1e4, 1e4)
+    n = check_sample_count("duration", opts["duration"], "rate", rate_hz)
+    check_memory(f"the {kind} excitation", excitation_memory(kind, rate_hz, n),
+                 f"{n:.3g} samples at {rate_hz:g} Hz; a lower rate or a shorter duration")
     t = _time(rate_hz, opts["duration"])
     u = _WAVEFORMS[kind](t, rate_hz, a, off, opts)
     check_limits(u, amplifier)
     return t, u
+
+
+CSV_BLOCK = 65536
+"""Rows :func:`write_csv` formats at a time."""
+
+
+def excitation_memory(kind: str, rate_hz: float, n: int) -> float:
+    """Peak memory of :func:`generate` and :func:`write_csv`, bytes: the signal and its
+    temporaries (6 arrays of n floats), a multisine's period (0.1 s) and spectrum, and one
+    block of CSV text (about 300 bytes a row while it is formatted)."""
+    period = 0.1 * rate_hz if kind == "multisine" else 0.0
+    return 8.0 * (6 * n + 4 * min(period, n)) + 300.0 * CSV_BLOCK
 
 
 def _options(kind: str, **given: float | None) -> dict:
@@ -176,8 +196,10 @@ def _multisine(t: np.ndarray, rate_hz: float, f_low: float, f_high: float) -> np
     if k.shape[0] < 2:
         raise ValueError("the multisine band holds fewer than two lines: widen it or lengthen it")
     phases = -np.pi * k * (k - 1) / k.shape[0]
-    tp = np.arange(n_period) / rate_hz
-    one = np.sum(np.cos(2 * np.pi * np.outer(k * df, tp) + phases[:, None]), axis=0)
+    # sum_k cos(2 pi k m / N + phase_k) over the period's N samples, as one inverse FFT
+    spectrum = np.zeros(n_period // 2 + 1, dtype=complex)
+    spectrum[k] = 0.5 * n_period * np.exp(1j * phases)
+    one = np.fft.irfft(spectrum, n_period)
     one /= np.max(np.abs(one))
     reps = math.ceil(t.shape[0] / n_period)
     return np.tile(one, reps)[: t.shape[0]]
@@ -194,12 +216,12 @@ def check_limits(u: np.ndarray, amplifier: AmplifierParams | None = None) -> Non
         )
 
 
-def write_csv(path: str | Path, t: np.ndarray, u: np.ndarray) -> Path:
-    """Write ``t [s], u [V]`` columns to CSV; return the path."""
+def write_csv(path: str | Path, t: np.ndarray, u: np.ndarray, block: int = CSV_BLOCK) -> Path:
+    """Write ``t [s], u [V]`` columns to CSV (9 significant digits), a block at a time."""
     path = Path(path)
     with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t [s]", "u [V]"])
-        for a, b in zip(t.tolist(), u.tolist(), strict=True):
-            w.writerow([f"{a:.9g}", f"{b:.9g}"])
+        fh.write("t [s],u [V]\r\n")
+        for i in range(0, t.shape[0], block):
+            rows = np.column_stack([t[i:i + block], u[i:i + block]])
+            fh.write("".join(f"{a:.9g},{b:.9g}\r\n" for a, b in rows.tolist()))
     return path
