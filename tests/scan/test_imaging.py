@@ -119,3 +119,43 @@ def test_pixel_means_equal_a_direct_loop_over_the_readings():
                 mag = np.hypot(vals[2][sel], vals[3][sel])
                 assert rms[im, r, c] == pytest.approx(np.sqrt(np.mean(mag**2)), rel=1e-12)
                 assert emax[im, r, c] == pytest.approx(mag.max(), rel=1e-12)
+
+
+def test_npy_heights_take_a_unit_and_implausible_spans_are_refused(tmp_path):
+    # Was: a map stored in nm read as metres (6e8 nm rms height error), without a word.
+    data = np.arange(12.0).reshape(3, 4)  # 0-11 nm
+    np.save(tmp_path / "nm.npy", data)
+    with pytest.raises(ValueError, match=r"spans 11 m read in m \(assumed\): no sample's heights "
+                                         r"span more than 1 mm .*--height-unit"):
+        load_height_map(tmp_path / "nm.npy", size_um=6.0)
+    hm = load_height_map(tmp_path / "nm.npy", size_um=6.0, unit="nm")
+    np.testing.assert_allclose(hm.data, data * 1e-9)
+    forced = load_height_map(tmp_path / "nm.npy", size_um=6.0, force=True)
+    np.testing.assert_array_equal(forced.data, data)
+    tiny = _write(tmp_path, "tiny.npy", data * 1e-18)
+    with pytest.raises(ValueError, match=r"spans 1.1e-26 m read in nm \(given\)"):
+        load_height_map(tiny, size_um=6.0, unit="nm")
+
+
+def test_height_unit_options_that_do_not_apply_are_refused(tmp_path):
+    np.save(tmp_path / "h.npy", np.eye(3))
+    with pytest.raises(ValueError, match="unit or its height range, not both"):
+        load_height_map(tmp_path / "h.npy", size_um=6.0, height_nm=10.0, unit="nm")
+    with pytest.raises(ValueError, match="unknown height unit 'inch'"):
+        load_height_map(tmp_path / "h.npy", size_um=6.0, unit="inch")
+    matplotlib.image.imsave(tmp_path / "m.png", np.eye(4), cmap="gray")
+    with pytest.raises(ValueError, match="a PNG's grey levels have no unit"):
+        load_height_map(tmp_path / "m.png", size_um=6.0, unit="nm")
+    np.save(tmp_path / "flat.npy", np.zeros((4, 4)))
+    with pytest.raises(ValueError, match="is flat"):
+        load_height_map(tmp_path / "flat.npy", size_um=6.0)
+
+
+@pytest.mark.parametrize("kw, word", [
+    ({"size_um": 1e-300}, "size_um = 1e-300 is outside"),
+    ({"pitch_um": 1e-300}, "pitch_um = 1e-300 is outside"),
+    ({"depth_nm": 1e300}, "depth_nm = 1e+300 is outside"),
+])
+def test_grating_ranges_are_physical(kw, word):
+    with pytest.raises(ValueError, match=word.replace("+", r"\+")):
+        grating(**kw)

@@ -3,13 +3,16 @@
 Writes into ``--out`` (default ``./scan_out``):
 
 - ``image_ideal.png``, ``image_trace.png``, ``image_retrace.png``: the height images, one PNG
-  pixel per image pixel, on a common height scale (the retrace only for raster scans);
-- ``images.png``: ideal, trace and retrace side by side with axes in um;
+  pixel per image pixel with the pixel size in the PNG (``pHYs``, pixels per metre), on a
+  common height scale (the retrace only for raster scans); ``image_*_scalebar.png``: the same
+  images enlarged, with a scale bar in µm and a height bar in nm;
+- ``images.png``: ideal, trace and retrace side by side with axes in µm;
 - ``error_trace.png``, ``error_retrace.png``: position-error maps (mean X, mean Y, RMS of the
   magnitude, nm);
 - ``summary.png`` and ``summary.json``: the summary table (position errors, feature
   displacement, RMS height error, grating pitch, trace/retrace mismatch) and the settings;
-- ``images.npz``: every image and map as arrays, SI (m).
+- ``images.npz``: every image and map as arrays, SI (m), with the readings per pixel
+  (``counts_<image>``; NaN pixels got none), the pixel size and the units.
 
 Defaults: a 10 um square, 256 lines of 256 pixels at 10 lines per second (25.6 s of scan plus
 0.25 s of approach and settling), stepped raster with 10 % rounded turnarounds, centred at
@@ -17,14 +20,24 @@ half the stroke of each axis, over a grating of 100 nm deep square pits on a 3 u
 axes run the paper's X-axis loop with the chosen controller (see
 :mod:`piezoscan.scan.scanner` for the scan rig: RMRAC from the gains of eq. 44, observer A 5 %
 low, open loop at the nominal static inverse).
+
+A height map file is read in metres unless ``--height-unit`` says otherwise (the first line
+printed says which), a map whose heights span more than 1 mm is refused unless ``--force``,
+and options that do not apply to the sample chosen (``--depth`` with a file, ``--height`` with
+the grating) are refused rather than ignored; ``--pitch`` with a file is the sample's pitch, to
+measure the images' pitch against. ``summary.json`` records every value used. Work and memory
+are estimated and checked before the scan starts.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 import time
 from pathlib import Path
+from typing import TextIO
 
 from ..control.registry import CONTROLLER_NAMES
 from ..scan.trajectories import PATTERNS, SLOW_MODES
@@ -52,12 +65,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
       help="drive cross-coupling between the axes (default 0 0; e.g. 0.02 0.02)")
     a("--sample", default="grating", metavar="grating|FILE",
       help="'grating' (default) or a height map, .png or .npy")
-    a("--pitch", type=float, default=3.0, metavar="UM", help="grating pitch, um (default 3)")
-    a("--depth", type=float, default=100.0, metavar="NM", help="grating pit depth, nm (100)")
+    a("--pitch", type=float, default=None, metavar="UM",
+      help="grating pitch, um (default 3); with a height map: the sample's pitch, to measure "
+           "the images' pitch against")
+    a("--depth", type=float, default=None, metavar="NM",
+      help="grating pit depth, nm (default 100)")
     a("--height", type=float, default=None, metavar="NM",
-      help="height range of a PNG/NPY map, nm (default: 100 nm for PNG, metres as stored for NPY)")
+      help="height range of a PNG/NPY map, nm (default: 100 nm for PNG, the values as stored "
+           "for NPY)")
+    a("--height-unit", default=None, metavar="UNIT",
+      help="unit of the values of an NPY map: m, mm, um, nm, pm (default m, and said so)")
+    a("--force", action="store_true",
+      help="scan a height map whose heights span more than 1 mm (or less than 1 pm)")
     a("--noise", type=float, default=None, metavar="NM",
-      help="sensor noise, nm rms (default 1 nm)")
+      help="sensor noise, nm rms, [0, 1e5] (default 1 nm)")
     a("--observer-error", type=float, default=0.05, metavar="FRACTION",
       help="relative error of the observer's hysteresis gain A (default 0.05)")
     a("--seed", type=int, default=0, help="sensor noise seed of X (Y uses seed + 1)")
@@ -65,17 +86,81 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--quiet", action="store_true", help="no progress display")
 
 
+def emit(lines: list[str], stream: TextIO | None = None) -> None:
+    """Print ``lines`` and flush them (standard output by default).
+
+    A closed pipe (``piezoscan scan | head``) raises ``BrokenPipeError``, which
+    :func:`piezoscan.cli.main` turns into a quiet end.
+    """
+    stream = sys.stdout if stream is None else stream
+    stream.write("\n".join(lines) + "\n")
+    stream.flush()
+
+
 def _sample(args: argparse.Namespace):
-    """The sample to scan and the grating pitch (um, None for a user's height map)."""
+    """The sample to scan, the pitch to measure (um, or None) and what was used (for JSON)."""
     from ..scan.imaging import grating, load_height_map
 
     if args.sample == "grating":
-        return grating(args.size, pitch_um=args.pitch, depth_nm=args.depth), args.pitch
-    return load_height_map(args.sample, args.size, height_nm=args.height), None
+        for option in ("height", "height_unit"):
+            if getattr(args, option) is not None:
+                raise ValueError(f"--{option.replace('_', '-')} applies to a height map file, "
+                                 "not the grating (its depth is --depth)")
+        pitch = 3.0 if args.pitch is None else args.pitch
+        depth = 100.0 if args.depth is None else args.depth
+        used = {"grating_pitch_um": pitch, "depth_nm": depth}
+        return grating(args.size, pitch_um=pitch, depth_nm=depth), pitch, used
+    if args.depth is not None:
+        raise ValueError("--depth applies to the grating; scale a height map with --height")
+    hm = load_height_map(args.sample, args.size, height_nm=args.height, unit=args.height_unit,
+                         force=args.force)
+    if args.pitch is not None:
+        from ..validation import check_range
+
+        check_range("--pitch", args.pitch, 2 * args.size / args.pixels, args.size)
+    suffix = Path(args.sample).suffix.lower()
+    if args.height is not None:
+        how = f"rescaled to 0-{args.height:g} nm (--height)"
+    elif suffix == ".png":
+        how = "grey levels rescaled to 0-100 nm (default; --height sets the range)"
+    elif args.height_unit is None:
+        how = "values read as metres (assumed: --height-unit gives their unit)"
+    else:
+        how = f"values read in {args.height_unit} (--height-unit)"
+    heights = hm.data / 1e-9
+    used = {"file": str(args.sample), "map_shape": list(hm.data.shape), "heights": how,
+            "height_unit": args.height_unit or ("m" if suffix == ".npy" else None),
+            "height_range_nm": [float(heights.min()), float(heights.max())],
+            "pitch_um": args.pitch, "forced": bool(args.force)}
+    return hm, args.pitch, used
+
+
+def _check_out(out: Path) -> None:
+    """Refuse an output folder that cannot be made, before any work."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"--out {str(out)!r}: {str(parent)!r} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise PermissionError(f"--out {str(out)!r}: cannot write into {str(parent)!r}")
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Range checks of the options the library does not check itself."""
+    from ..validation import check_range
+
+    if args.noise is not None:
+        check_range("--noise", args.noise, 0.0, 1e5)
+    if args.center is not None:
+        for name, c in zip(("--center x", "--center y"), args.center, strict=True):
+            check_range(name, c, -1e4, 1e4)
 
 
 def _write_arrays(result, out: Path) -> None:
-    """Every image and error map as arrays (SI) in ``images.npz``."""
+    """Every image and error map as arrays (SI) in ``images.npz``, with counts and pixel size."""
     import numpy as np
 
     arrays = {"ideal": result.ideal["trace"]}
@@ -85,6 +170,10 @@ def _write_arrays(result, out: Path) -> None:
         arrays[f"error_y_{d}"] = result.error_y[d]
         arrays[f"error_rms_{d}"] = result.error_rms[d]
         arrays[f"error_max_{d}"] = result.error_max[d]
+        arrays[f"counts_{d}"] = result.counts[d]
+    arrays["pixel_size_m"] = np.array(result.pixel_size)
+    arrays["units"] = np.array("heights, errors, pixel_size_m: m; counts: readings per pixel "
+                               "(NaN pixels got none); row 0 at the lowest y")
     np.savez_compressed(out / "images.npz", **arrays)
 
 
@@ -103,6 +192,9 @@ def run(args: argparse.Namespace) -> int:
     from ..stage import SensorParams
     from ..units import M_PER_NM
 
+    out = Path(args.out)
+    _check_out(out)
+    _check_options(args)
     scan = ScanParams(
         size_um=args.size, lines=args.lines, rate_lines_per_s=args.rate, pattern=args.pattern,
         slow=args.slow, rounding=args.rounding,
@@ -113,10 +205,10 @@ def run(args: argparse.Namespace) -> int:
     base = replace(LoopConfig(), sensor=sensor)
     platform = scan_platform(args.controller, coupling=tuple(args.coupling),
                              observer_error=args.observer_error, x=base)
-    sample, pitch = _sample(args)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    sample, pitch, used = _sample(args)
+    if "heights" in used:
+        emit([f"sample {Path(args.sample).name}: {used['map_shape'][0]} x "
+              f"{used['map_shape'][1]} map, {used['heights']}"])
     bar = Progress(enabled=not args.quiet, name="scan", work=scan.scan_start + scan.scan_duration,
                    unit="s stage time")
     t0 = time.perf_counter()
@@ -124,10 +216,12 @@ def run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     table = summary(result, pitch_um=pitch)
     table["wall_time_s"] = elapsed
-    table["sample"] = args.sample if pitch is None else {
-        "grating_pitch_um": args.pitch, "depth_nm": args.depth}
+    table["sample"] = used
     table["observer_error"] = args.observer_error
     table["sensor_noise_nm"] = platform.x.sensor.noise_rms / M_PER_NM
+    table["settings"] = {"slow": args.slow, "rounding": args.rounding, "seed": args.seed,
+                         "coupling": list(args.coupling), "center_um": table["center_um"],
+                         "sample_rate_hz": platform.sample_rate_hz}
     out.mkdir(parents=True, exist_ok=True)
     with (out / "summary.json").open("w") as fh:
         json.dump(json_safe(table), fh, indent=2)
@@ -137,27 +231,32 @@ def run(args: argparse.Namespace) -> int:
 
         save_height_images(result, out)
         save_figures(scan_figures(result, table), out)
-    _print(table, out)
+    _print(table, out, result)
     return 0
 
 
-def _print(table: dict, out: Path) -> None:
-    print(f"{table['controller']} scan, {table['lines']} lines x {table['pixels']} px at "
-          f"{table['rate_lines_per_s']:g} lines/s over {table['size_um']:g} um "
-          f"({table['wall_time_s']:.1f} s)")
-    print(f"  position error  max x {table['position_error_max_nm']['x']:.1f} nm, "
-          f"y {table['position_error_max_nm']['y']:.1f} nm; rms x "
-          f"{table['position_error_rms_nm']['x']:.1f} nm, y "
-          f"{table['position_error_rms_nm']['y']:.1f} nm")
+def _print(table: dict, out: Path, result) -> None:
+    lines = [f"{table['controller']} scan, {table['lines']} lines x {table['pixels']} px at "
+             f"{table['rate_lines_per_s']:g} lines/s over {table['size_um']:g} µm "
+             f"({table['wall_time_s']:.1f} s)",
+             f"  position error  max x {table['position_error_max_nm']['x']:.1f} nm, "
+             f"y {table['position_error_max_nm']['y']:.1f} nm; rms x "
+             f"{table['position_error_rms_nm']['x']:.1f} nm, y "
+             f"{table['position_error_rms_nm']['y']:.1f} nm"]
     for d, e in table["images"].items():
         line = (f"  {d:8s} line shift {e['line_shift_mean_nm']:.1f} nm "
                 f"({e['line_shift_mean_px']:.2f} px), rms height error "
                 f"{e['rms_height_error_nm']:.2f} nm")
         if "pitch_x_um" in e:
-            line += f", pitch {e['pitch_x_um']:.4f} um ({e['pitch_x_error_percent']:+.2f} %)"
-        print(line)
+            line += f", pitch {e['pitch_x_um']:.4f} µm ({e['pitch_x_error_percent']:+.2f} %)"
+        lines.append(line)
+        empty = int((result.counts[d] == 0).sum())
+        if empty:
+            lines.append(f"  {d:8s} {empty} of {result.counts[d].size} pixels got no reading "
+                         "(NaN in images.npz)")
     if "trace_retrace" in table:
         m = table["trace_retrace"]
-        print(f"  trace/retrace shift {m['shift_nm']:.1f} nm, rms difference "
-              f"{m['rms_difference_nm']:.2f} nm")
-    print(f"  written to {out}")
+        lines.append(f"  trace/retrace shift {m['shift_nm']:.1f} nm, rms difference "
+                     f"{m['rms_difference_nm']:.2f} nm")
+    lines.append(f"  written to {out}")
+    emit(lines)

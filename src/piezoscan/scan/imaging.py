@@ -16,8 +16,16 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from ..units import M_PER_NM, M_PER_UM
+from ..units import LENGTH_UNITS, M_PER_NM, M_PER_UM, find_unit
 from ..validation import check_positive, check_range
+
+SIZE_UM = (1e-3, 1e4)
+"""Range of a scan size or a grating pitch, um (1 nm to 1 cm)."""
+MAX_HEIGHT_NM = 1e6
+"""Largest height range of a sample, nm (1 mm)."""
+HEIGHT_SPAN_M = (1e-12, 1e-3)
+"""Height span of a stored map that is plausible (1 pm to 1 mm); outside it, refused unless
+forced (usually the wrong unit: a map in nm read as metres)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,13 +117,14 @@ def grating(
     Parameters
     ----------
     size_um : float
-        Side of the scanned area, um (> 0).
+        Side of the scanned area, um, in [0.001, 10000] (1 nm to 1 cm).
     pitch_um : float
-        Lattice pitch, um (> 0; default 3 um).
+        Lattice pitch, um, in [0.001, 10000] (default 3 um).
     pit_fraction : float
         Pit side as a fraction of the pitch, in (0, 1) (default 0.5).
     depth_nm : float
-        Pit depth, nm (> 0; default 100 nm). The top surface is at height 0, pits at -depth.
+        Pit depth, nm, in (0, 1e6] (up to 1 mm; default 100 nm). The top surface is at height
+        0, pits at -depth.
     margin_um : float, optional
         Extra map around the scanned area, um (default 20 % of the size, for overscan and
         position errors).
@@ -126,10 +135,10 @@ def grating(
     -------
     HeightMap
     """
-    s = check_positive("size_um", size_um) * M_PER_UM
-    p = check_positive("pitch_um", pitch_um) * M_PER_UM
+    s = check_range("size_um", size_um, *SIZE_UM) * M_PER_UM
+    p = check_range("pitch_um", pitch_um, *SIZE_UM) * M_PER_UM
     f = check_range("pit_fraction", pit_fraction, 0.0, 1.0, low_open=True, high_open=True)
-    depth = check_positive("depth_nm", depth_nm) * M_PER_NM
+    depth = check_range("depth_nm", depth_nm, 0.0, MAX_HEIGHT_NM, low_open=True) * M_PER_NM
     m = 0.2 * s if margin_um is None else check_range("margin_um", margin_um, 0.0) * M_PER_UM
     res = s / 1024.0 if resolution_um is None else check_positive("resolution_um",
                                                                   resolution_um) * M_PER_UM
@@ -189,6 +198,8 @@ def load_height_map(
     path: str | Path,
     size_um: float,
     height_nm: float | None = None,
+    unit: str | None = None,
+    force: bool = False,
 ) -> HeightMap:
     """Read a user's sample from a PNG image or an NPY array, spread over the scanned area.
 
@@ -197,26 +208,70 @@ def load_height_map(
     path : str or Path
         ``.png``: grey levels (colour images are converted to luminance), white is high;
         the top row of the picture is at +y. ``.npy``: a 2-D array of heights, row 0 at the
-        lowest y, in metres unless ``height_nm`` is given.
+        lowest y, in ``unit`` (metres when None) unless ``height_nm`` is given.
     size_um : float
-        Side of the scanned area the map covers, um (> 0): the outer pixel centres lie on its
-        edges.
+        Side of the scanned area the map covers, um, in [0.001, 10000]: the outer pixel
+        centres lie on its edges.
     height_nm : float, optional
-        Height range, nm (> 0): the map is rescaled so that its lowest point is at 0 and its
-        highest at ``height_nm``. Default: 100 nm for PNG, the values as they are for NPY.
+        Height range, nm, in (0, 1e6]: the map is rescaled so that its lowest point is at 0
+        and its highest at ``height_nm``. Default: 100 nm for PNG, the values as they are for
+        NPY.
+    unit : str, optional
+        Unit of the values of an NPY map (m, mm, um, nm, pm; default m). Not for a PNG (its
+        grey levels have no unit) nor with ``height_nm``.
+    force : bool
+        Accept an NPY map whose height span is implausible for a sample (over 1 mm, or under
+        1 pm but not flat): usually the wrong unit, refused by default.
 
     Raises
     ------
     ValueError
         If the file is not an image or an array, is empty, is not 2-D, is smaller than
-        2 x 2 or holds non-finite values.
+        2 x 2 or holds non-finite values; for an implausible height span (unless ``force``)
+        or a unit that does not apply.
     FileNotFoundError
         If the file does not exist.
     """
     path = Path(path)
-    s = check_positive("size_um", size_um) * M_PER_UM
+    s = check_range("size_um", size_um, *SIZE_UM) * M_PER_UM
+    if unit is not None and height_nm is not None:
+        raise ValueError("give the height map's unit or its height range, not both")
+    if unit is not None and find_unit("length", unit) is None:
+        raise ValueError(f"unknown height unit {unit!r}; use one of {', '.join(LENGTH_UNITS)}")
     if not path.exists():
         raise FileNotFoundError(f"height map {str(path)!r} does not exist")
+    img = _read_map(path)
+    if path.suffix.lower() == ".png":
+        if unit is not None:
+            raise ValueError(f"height map {path.name!r}: a PNG's grey levels have no unit; "
+                             "give its height range instead (height_nm, --height)")
+        if height_nm is None:
+            height_nm = 100.0
+    if img.size == 0:
+        raise ValueError(f"height map {path.name!r} is empty")
+    if not np.all(np.isfinite(img)):
+        raise ValueError(f"height map {path.name!r} contains NaN or infinite values")
+    if height_nm is not None:
+        hr = check_range("height_nm", height_nm, 0.0, MAX_HEIGHT_NM, low_open=True) * M_PER_NM
+        lo, hi = float(img.min()), float(img.max())
+        with np.errstate(over="ignore", invalid="ignore"):
+            img = (img - lo) / (hi - lo) * hr if hi > lo else np.zeros_like(img)
+        if not np.all(np.isfinite(img)):
+            raise ValueError(f"height map {path.name!r}: its values span more than a float "
+                             "holds")
+    else:
+        img = _stored_heights(path, img, unit, force)
+    ny, nx = img.shape
+    if ny < 2 or nx < 2:
+        raise ValueError(f"height map {path.name!r} must be at least 2 x 2 pixels, got {img.shape}")
+    if not float(np.ptp(img)) > 0.0:
+        raise ValueError(f"height map {path.name!r} is flat (every height {float(img.flat[0]):g})"
+                         ": nothing to image; scan the grating to measure position errors")
+    return HeightMap(data=img, x0=-0.5 * s, y0=-0.5 * s, dx=s / (nx - 1), dy=s / (ny - 1))
+
+
+def _read_map(path: Path) -> np.ndarray:
+    """The values of a PNG (grey levels, top row at +y) or NPY map, or a one-line error."""
     suffix = path.suffix.lower()
     if suffix == ".png":
         try:
@@ -224,38 +279,42 @@ def load_height_map(
         except Exception as exc:  # PIL raises many kinds of errors for a broken file
             raise ValueError(f"height map {path.name!r} is not a PNG image "
                              f"({type(exc).__name__})") from None
-        img = _as_gray(raw)[::-1, :]
-        if height_nm is None:
-            height_nm = 100.0
-    elif suffix == ".npy":
-        try:
-            img = np.load(path, allow_pickle=False)
-        except Exception as exc:
-            raise ValueError(f"height map {path.name!r} is not an NPY array "
-                             f"({type(exc).__name__})") from None
-        if not isinstance(img, np.ndarray) or not (
-            np.issubdtype(img.dtype, np.number) or img.dtype == bool
-        ):
-            raise ValueError(f"height map {path.name!r} does not hold numbers")
-        if img.size == 0:
-            raise ValueError(f"height map {path.name!r} is empty")
-        if img.ndim != 2:
-            raise ValueError(f"height map {path.name!r} has {img.ndim} dimension(s), not 2")
-        img = img.astype(float)
-    else:
+        return _as_gray(raw)[::-1, :]
+    if suffix != ".npy":
         raise ValueError(f"height map {path.name!r}: unknown format {suffix!r} (use .png or .npy)")
+    try:
+        img = np.load(path, allow_pickle=False)
+    except Exception as exc:
+        raise ValueError(f"height map {path.name!r} is not an NPY array "
+                         f"({type(exc).__name__})") from None
+    if not isinstance(img, np.ndarray) or not (
+        np.issubdtype(img.dtype, np.number) or img.dtype == bool
+    ):
+        raise ValueError(f"height map {path.name!r} does not hold numbers")
     if img.size == 0:
         raise ValueError(f"height map {path.name!r} is empty")
-    if not np.all(np.isfinite(img)):
-        raise ValueError(f"height map {path.name!r} contains NaN or infinite values")
-    if height_nm is not None:
-        hr = check_positive("height_nm", height_nm) * M_PER_NM
-        lo, hi = float(img.min()), float(img.max())
-        img = (img - lo) / (hi - lo) * hr if hi > lo else np.zeros_like(img)
-    ny, nx = img.shape
-    if ny < 2 or nx < 2:
-        raise ValueError(f"height map {path.name!r} must be at least 2 x 2 pixels, got {img.shape}")
-    return HeightMap(data=img, x0=-0.5 * s, y0=-0.5 * s, dx=s / (nx - 1), dy=s / (ny - 1))
+    if img.ndim != 2:
+        raise ValueError(f"height map {path.name!r} has {img.ndim} dimension(s), not 2")
+    if np.iscomplexobj(img):
+        raise ValueError(f"height map {path.name!r} holds complex numbers")
+    return img.astype(float)
+
+
+def _stored_heights(path: Path, img: np.ndarray, unit: str | None, force: bool) -> np.ndarray:
+    """An NPY map's values in metres, refused when its span is implausible (unless forced)."""
+    name = "m" if unit is None else find_unit("length", unit)
+    with np.errstate(over="ignore"):
+        img = img * LENGTH_UNITS[name]
+    span = float(np.ptp(img))
+    lo, hi = HEIGHT_SPAN_M
+    if not force and (span > hi or 0.0 < span < lo or not np.isfinite(span)):
+        how = "assumed" if unit is None else "given"
+        raise ValueError(
+            f"height map {path.name!r} spans {span:.4g} m read in {name} ({how}): no sample's "
+            f"heights span more than {hi * 1e3:g} mm or less than {lo * 1e12:g} pm; give the "
+            "unit it is stored in (--height-unit) or its range (--height), or --force"
+        )
+    return img
 
 
 class ImageAccumulator:

@@ -38,8 +38,14 @@ from ..control.registry import CONTROLLER_NAMES
 from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
 from ..shaping import mean_delay_samples
 from ..units import M_PER_UM
-from ..validation import check_choice, check_int_range, check_range, check_sample_count
-from .imaging import HeightMap, ImageAccumulator, grating
+from ..validation import (
+    check_choice,
+    check_int_range,
+    check_memory,
+    check_range,
+    check_sample_count,
+)
+from .imaging import SIZE_UM, HeightMap, ImageAccumulator, grating
 from .platform import TwoAxisConfig, TwoAxisRunner, default_y_axis
 from .trajectories import ScanParams
 
@@ -133,24 +139,39 @@ def check_scan_voltage(
     tuple
         The (low, high) voltage each axis needs, V.
     """
+    return check_drive_range(platform, drive_range(platform, xd_x, xd_y))
+
+
+def drive_range(platform: TwoAxisConfig, xd_x: np.ndarray, xd_y: np.ndarray) -> np.ndarray:
+    """Lowest and highest static drive voltage of each axis for desired positions, V (2 x 2).
+
+    The static voltage of each axis is its position over the stage DC gain, with the drive
+    coupling undone. Ranges of parts of a scan combine by their minimum and maximum.
+    """
     cx, cy = platform.axes
-    vx = xd_x / cx.stage.dc_gain
-    vy = xd_y / cy.stage.dc_gain
-    cinv = np.linalg.inv(platform.coupling_matrix())
-    drive = cinv @ np.vstack([vx, vy])
+    vx = np.asarray(xd_x) / cx.stage.dc_gain
+    vy = np.asarray(xd_y) / cy.stage.dc_gain
+    drive = np.linalg.inv(platform.coupling_matrix()) @ np.vstack([vx, vy])
+    return np.column_stack([drive.min(axis=1), drive.max(axis=1)])
+
+
+def check_drive_range(
+    platform: TwoAxisConfig, drive: np.ndarray
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """:func:`check_scan_voltage` of the drive range :func:`drive_range` gives."""
     needs = []
-    for name, cfg, v in (("X", cx, drive[0]), ("Y", cy, drive[1])):
+    for name, cfg, (v_lo, v_hi) in (("X", platform.x, drive[0]), ("Y", platform.y, drive[1])):
         bw = cfg.observer_params if cfg.linearize else cfg.actuator
         margin = bw.h_bound / bw.kv
-        lo, hi = float(v.min()) - margin, float(v.max()) + margin
+        lo, hi = float(v_lo) - margin, float(v_hi) + margin
         amp = cfg.amplifier
         if lo < amp.u_min or hi > amp.u_max:
             um_per_v = cfg.stage.dc_gain / M_PER_UM
             raise ValueError(
                 f"the scan needs {lo:.1f} to {hi:.1f} V on {name} (position "
-                f"{v.min() * cfg.stage.dc_gain / M_PER_UM:.2f}-"
-                f"{v.max() * cfg.stage.dc_gain / M_PER_UM:.2f} "
-                f"um at {um_per_v:.4f} um/V, hysteresis margin {margin:.1f} V) but "
+                f"{v_lo * cfg.stage.dc_gain / M_PER_UM:.2f}-"
+                f"{v_hi * cfg.stage.dc_gain / M_PER_UM:.2f} "
+                f"µm at {um_per_v:.4f} µm/V, hysteresis margin {margin:.1f} V) but "
                 f"the amplifier gives {amp.u_min:g} to {amp.u_max:g} V: reduce size_um or move "
                 "center_um"
             )
@@ -268,41 +289,105 @@ def simulate_scan(
     Raises
     ------
     ValueError
-        If the amplifiers cannot give the scan's voltages (:func:`check_scan_voltage`), or a
-        parameter is out of range.
+        Before any work: if the amplifiers cannot give the scan's voltages
+        (:func:`check_scan_voltage`), a line's pixels would get no reading
+        (:func:`check_pixel_rate`), the samples or the memory (:func:`scan_memory`) exceed
+        the limits, or a parameter is out of range (``size_um`` in [0.001, 10000]).
     """
     platform = platform or scan_platform()
     scan = scan or ScanParams()
     pixels = check_int_range("pixels", pixels, 2, 4096)
     chunk_lines = check_int_range("chunk_lines", chunk_lines, 1, 1_000_000)
     delays = _pixel_delays(platform, pixel_delay)
+    n, block = _check_request(platform, scan, pixels, sample, max(delays), chunk_lines,
+                              keep_signals)
     if sample is None:
         sample = grating(scan.size_um)
     cx, cy = platform.axes
     center = scan.center((stage_center(cx), stage_center(cy)))
-    fs = platform.sample_rate_hz
-    tail = max(delays) + 2e-3
-    check_sample_count("scan time (approach, settle lines, scan)",
-                       scan.scan_start + scan.scan_duration + tail, "sample_rate_hz", fs)
-    n = int(math.ceil((scan.scan_start + scan.scan_duration + tail) * fs))
-    t_all = np.arange(n) * (1.0 / fs)
-    xd_x, xd_y = scan.desired(t_all, center)
-    moving = t_all >= scan.approach_s  # the approach starts from rest at 0 V
-    check_scan_voltage(platform, xd_x[moving], xd_y[moving])
+    dt = 1.0 / platform.sample_rate_hz
+    check_drive_range(platform, _scan_drive(platform, scan, center, n, block))
 
     tally = _ScanTally(scan, sample, pixels, center, delays, n if keep_signals else 0)
     runner = TwoAxisRunner(platform)
-    block = max(1, int(round(chunk_lines * fs / scan.rate_lines_per_s)))
     buf = (np.zeros((block, N_OUT)), np.zeros((block, N_OUT)))
     for i in range(0, n, block):
         j = min(n, i + block)
-        ox, oy = runner.run(xd_x[i:j], xd_y[i:j], out=buf)
-        tally.add(i, t_all[i:j], ox, oy)
+        t = np.arange(i, j) * dt
+        xd_x, xd_y = scan.desired(t, center)
+        ox, oy = runner.run(xd_x, xd_y, out=buf)
+        tally.add(i, t, ox, oy)
+        if tally.keep is not None:
+            tally.keep["t"][i:j], tally.keep["xd_x"][i:j], tally.keep["xd_y"][i:j] = t, xd_x, xd_y
         if progress is not None:
             progress(j, n)
-    if tally.keep is not None:
-        tally.keep.update(t=t_all, xd_x=xd_x, xd_y=xd_y)
     return tally.result(platform, n)
+
+
+def _check_request(platform: TwoAxisConfig, scan: ScanParams, pixels: int,
+                   sample: HeightMap | None, delay: float, chunk_lines: int,
+                   keep_signals: bool) -> tuple[int, int]:
+    """(samples, block) of a scan, after its size, samples, pixel rate and memory are checked."""
+    check_range("size_um", scan.size_um, *SIZE_UM)
+    fs = platform.sample_rate_hz
+    duration = scan.scan_start + scan.scan_duration + delay + 2e-3  # the tail: last pixels
+    check_sample_count("scan time (approach, settle lines, scan)", duration, "sample_rate_hz",
+                       fs)
+    check_pixel_rate(scan, pixels, fs)
+    n = int(math.ceil(duration * fs))
+    block = max(1, min(n, int(round(chunk_lines * fs / scan.rate_lines_per_s))))
+    sample_bytes = sample.data.nbytes if sample is not None else 3 * 8.0 * 1436**2
+    check_memory("the scan", scan_memory(scan, pixels, n, block, keep_signals) + sample_bytes,
+                 f"{n:.3g} samples, {len(scan.directions)} image(s) of "
+                 f"{' x '.join(map(str, scan.image_shape(pixels)))} px; fewer lines or pixels")
+    return n, block
+
+
+def _scan_drive(platform: TwoAxisConfig, scan: ScanParams, center: tuple[float, float],
+                n: int, block: int) -> np.ndarray:
+    """:func:`drive_range` of a whole scan of ``n`` samples, computed a block at a time."""
+    dt = 1.0 / platform.sample_rate_hz
+    drive = np.array([[np.inf, -np.inf], [np.inf, -np.inf]])
+    for i in range(0, n, block):
+        t = np.arange(i, min(n, i + block)) * dt
+        moving = t >= scan.approach_s  # the approach starts from rest at 0 V
+        if np.any(moving):
+            part = drive_range(platform, *scan.desired(t[moving], center))
+            drive = np.column_stack([np.minimum(drive[:, 0], part[:, 0]),
+                                     np.maximum(drive[:, 1], part[:, 1])])
+    return drive
+
+
+def check_pixel_rate(scan: ScanParams, pixels: int, sample_rate_hz: float) -> float:
+    """Samples per pixel along a line, or ``ValueError`` when a pixel would get none.
+
+    A raster pass (trace or retrace) takes half a line period, a serpentine pass a whole one,
+    of which the turnarounds take the ``rounding`` fraction; a Lissajous scan is binned in two
+    axes and may leave pixels empty by its nature (they are NaN in its image).
+    """
+    if scan.pattern == "lissajous":
+        return math.inf
+    per_pass = 0.5 if scan.pattern == "raster" else 1.0
+    spp = sample_rate_hz * per_pass * (1.0 - scan.rounding) / scan.rate_lines_per_s / pixels
+    if spp < 1.0:
+        raise ValueError(
+            f"at {scan.rate_lines_per_s:g} lines/s and {sample_rate_hz:g} Hz a line gets "
+            f"{spp * pixels:.4g} samples for its {pixels} pixels: pixels would be empty; lower "
+            "the line rate or the pixels"
+        )
+    return spp
+
+
+def scan_memory(scan: ScanParams, pixels: int, n: int, block: int, keep_signals: bool) -> float:
+    """Peak memory of :func:`simulate_scan` beyond its sample's map, bytes (from the request).
+
+    The accumulator's 7 sums and the result's 7 maps of every image, a block's outputs and
+    temporaries, the kept signals (9 columns of ``n``) and 10 MB for the platform.
+    """
+    rows, cols = scan.image_shape(pixels)
+    images = len(scan.directions) * rows * cols
+    return (8.0 * (14 * images + block * (2 * N_OUT + 24) + (9 * n if keep_signals else 0))
+            + 10e6)
 
 
 def _pixel_delays(platform: TwoAxisConfig, pixel_delay: str | float) -> tuple[float, float]:
@@ -333,7 +418,8 @@ class _ScanTally:
         self.esq = [0.0, 0.0]
         self.n_acq = 0
         self.sat = [0, 0]
-        self.keep = {name: np.empty(keep_n) for name in _KEPT} if keep_n else None
+        self.keep = ({name: np.empty(keep_n) for name in (*_KEPT, "t", "xd_x", "xd_y")}
+                     if keep_n else None)
 
     def add(self, i: int, t: np.ndarray, ox: np.ndarray, oy: np.ndarray) -> None:
         """Add the block of samples ``i, i+1, ...`` at times ``t`` (outputs ``ox``, ``oy``)."""
@@ -358,7 +444,7 @@ class _ScanTally:
         self.sat[1] += int(np.count_nonzero(oy[:, col["saturated"]]))
         if self.keep is not None:
             outs = {"x": ox, "y": oy}
-            for name, (axis, signal) in _KEPT.items():
+            for name, (axis, signal) in _KEPT.items():  # t, xd_x, xd_y: by the caller
                 self.keep[name][i:i + t.shape[0]] = outs[axis][:, col[signal]]
 
     def result(self, platform: TwoAxisConfig, n: int) -> ScanResult:
@@ -394,9 +480,13 @@ class _ScanTally:
 __all__ = [
     "CONTROLLERS",
     "ScanResult",
+    "check_drive_range",
+    "check_pixel_rate",
     "check_scan_voltage",
+    "drive_range",
     "reference_delay",
     "scan_loop_config",
+    "scan_memory",
     "scan_platform",
     "simulate_scan",
     "stage_center",
