@@ -3,57 +3,120 @@
 One run fits one part: ``--kind hysteresis`` the actuator (eq. 9) from a voltage/displacement
 loop, ``--kind step`` or ``--kind frf`` the stage (eq. 41). The other part comes from ``--model``
 (a model file written before, e.g. by the previous run) or is the paper's. The model file
-records the data files and the fit quality of each part; a PNG of data against fit is written
-beside it.
+records the data files (with the columns and units read, and where each unit came from) and
+the fit quality of each part; a PNG of data against fit is written beside it.
+
+Units are never guessed silently: they come from the file (``x [nm]``, ``voltage_mV``, a units
+row) or ``--units``; when neither gives them the defaults are assumed and the first lines
+printed say so. A record that is unlikely for a piezo rig -- a drive outside the amplifier's
+limits (``--u-min``, ``--u-max``), a displacement span over 1 mm -- is refused unless
+``--force``. Output paths are checked before any work.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import sys
 from pathlib import Path
 
 from ..bouc_wen_forms import DELTA_FORMS
+from .scan import emit
 
 KINDS = ("hysteresis", "step", "frf")
 """What ``--kind`` fits: the actuator from a loop, or the stage from a step or an FRF."""
+_FORCE_HINT = "; check --units (or --u-min/--u-max), or fit anyway with --force"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the command's options on ``parser``."""
-    parser.add_argument("--data", required=True, metavar="FILE", help="CSV or NPZ record")
-    parser.add_argument("--columns", metavar="T,U,X",
-                        help="names (or 0-based numbers) of the time, voltage and displacement "
-                             "columns (default t,u,x or the first three)")
-    parser.add_argument("--units", metavar="S,V,UM",
-                        help="units of those columns: s|ms|us, V|mV|kV, m|mm|um|nm "
-                             "(default from the header, else s,V,um)")
-    parser.add_argument("--kind", choices=KINDS, default="hysteresis",
-                        help="what to fit (default hysteresis). hysteresis: the displacement is "
-                        "read as the actuator's; measured at the stage instead, the parameters "
-                        "come out in stage units (kv = static gain of the stage, about 1.98 x "
-                        "eq. 9 for the paper's platform) and control the same loop")
-    parser.add_argument("--out", required=True, metavar="MODEL.toml", help="model file to write")
-    parser.add_argument("--model", metavar="BASE.toml",
-                        help="model file supplying the part not fitted (default: the paper's)")
-    parser.add_argument("--plot", metavar="FILE.png",
-                        help="figure of data and fit (default: beside --out, .png)")
-    parser.add_argument("--no-plot", action="store_true", help="do not write the figure")
-    parser.add_argument("--delta-form", choices=DELTA_FORMS, default="voltage",
-                        help="asymmetry term of the hysteresis model (default: printed form)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the global search")
-    parser.add_argument("--warmup", type=float, default=0.0, metavar="S",
-                        help="seconds at the start left out of the hysteresis residual")
-    parser.add_argument("--through-actuator", action="store_true",
-                        help="step/frf: drive the stage model with v = u + (x0 + h)/kv of the "
-                             "--model actuator instead of the raw voltage")
-    parser.add_argument("--u-rest", type=float, metavar="V",
-                        help="with --through-actuator: voltage the actuator rested at before "
-                             "the record (default: the first sample's)")
+    a = parser.add_argument
+    a("--data", required=True, metavar="FILE",
+      help="record: CSV (comma, semicolon, tab or space separated; .csv .tsv .txt .dat) or NPZ")
+    a("--columns", metavar="T,U,X",
+      help="names (or 0-based numbers) of the time, voltage and displacement columns "
+           "(default: t/time, u/voltage, x/displacement, ... or the first three)")
+    a("--units", metavar="S,V,UM",
+      help="units of those columns: s|ms|us|ns, V|mV|kV, m|mm|um|nm|pm (default: from the "
+           "file -- 'x [nm]', 'voltage_mV', a units row -- else s,V,um, and said so)")
+    a("--kind", choices=KINDS, default="hysteresis",
+      help="what to fit (default hysteresis). hysteresis: the displacement is "
+           "read as the actuator's; measured at the stage instead, the parameters "
+           "come out in stage units (kv = static gain of the stage, about 1.98 x "
+           "eq. 9 for the paper's platform) and control the same loop")
+    a("--out", required=True, metavar="MODEL.toml", help="model file to write")
+    a("--model", metavar="BASE.toml",
+      help="model file supplying the part not fitted (default: the paper's)")
+    a("--plot", metavar="FILE.png", help="figure of data and fit (default: beside --out, .png)")
+    a("--no-plot", action="store_true", help="do not write the figure")
+    a("--delta-form", choices=DELTA_FORMS, default="voltage",
+      help="asymmetry term of the hysteresis model (default: printed form)")
+    a("--seed", type=int, default=0, help="seed of the global search")
+    a("--warmup", type=float, default=0.0, metavar="S",
+      help="seconds at the start left out of the hysteresis residual")
+    a("--through-actuator", action="store_true",
+      help="step/frf: drive the stage model with v = u + (x0 + h)/kv of the "
+           "--model actuator instead of the raw voltage")
+    a("--u-rest", type=float, metavar="V",
+      help="with --through-actuator: voltage the actuator rested at before "
+           "the record (default: the first sample's)")
+    a("--u-min", type=float, default=0.0, metavar="V",
+      help="amplifier lower limit, V (default 0): a drive below it is refused")
+    a("--u-max", type=float, default=150.0, metavar="V",
+      help="amplifier upper limit, V (default 150): a drive above it is refused")
+    a("--force", action="store_true",
+      help="fit a record that looks implausible for a piezo rig (drive outside the "
+           "amplifier limits, displacement span over 1 mm)")
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("--delay", type=float, metavar="S",
+                   help="frf: the sensor's known latency, s, fixed in the fit (default: fitted)")
+    g.add_argument("--delay-samples", type=float, metavar="N",
+                   help="frf: the sensor's known latency in samples (default: fitted)")
 
 
 def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _check_options(args: argparse.Namespace) -> tuple[Path, Path | None]:
+    """Check the options and the output paths before any work; return (out, figure or None)."""
+    from ..validation import check_int_range, check_ordered, check_range
+
+    check_int_range("--seed", args.seed, 0, 2**32 - 1)
+    check_range("--warmup", args.warmup, 0.0)
+    check_ordered("--u-min", args.u_min, "--u-max", args.u_max)
+    if args.u_rest is not None:
+        check_range("--u-rest", args.u_rest, -1e4, 1e4)
+    for name in ("delay", "delay_samples"):
+        value = getattr(args, name)
+        if value is not None:
+            check_range(f"--{name.replace('_', '-')}", value, 0.0, 1e6)
+            if args.kind != "frf":
+                raise ValueError(f"--{name.replace('_', '-')} applies to --kind frf only")
+    out = _output_path("--out", args.out, None)
+    if args.no_plot:
+        return out, None
+    png = Path(args.plot) if args.plot else out.with_suffix(".png")
+    from ..plots.style import FIGURE_FORMATS
+
+    _output_path("--plot", png, FIGURE_FORMATS)
+    if png.resolve() in (out.resolve(), Path(args.data).resolve()):
+        raise ValueError(f"--plot {str(png)!r} would overwrite --out or --data")
+    return out, png
+
+
+def _output_path(option: str, text: str | Path, suffixes: tuple[str, ...] | None) -> Path:
+    """``text`` as a file to write: in an existing folder, not a folder, with a known suffix
+    (any suffix when ``suffixes`` is None)."""
+    path = Path(text)
+    if not path.parent.is_dir():
+        raise ValueError(f"{option}: output folder {str(path.parent)!r} does not exist")
+    if path.is_dir():
+        raise ValueError(f"{option} {str(path)!r} is a folder, not a file")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise ValueError(f"{option} {str(path)!r}: unknown suffix {path.suffix!r} "
+                         f"(use {', '.join(suffixes)})")
+    return path
 
 
 def _fit_actuator(rec, args: argparse.Namespace, meta: dict, lines: list[str]):
@@ -63,7 +126,8 @@ def _fit_actuator(rec, args: argparse.Namespace, meta: dict, lines: list[str]):
 
     fit = fit_hysteresis(rec, delta_form=args.delta_form, seed=args.seed, warmup=args.warmup)
     meta["fit"]["actuator"] = fit.quality()
-    lines.append(f"actuator (eq. 9, {args.delta_form} form), {rec.n} samples:")
+    lines.append(f"actuator (eq. 9, {args.delta_form} form), {rec.n} samples, seed "
+                 f"{args.seed}, warmup {args.warmup:g} s:")
     for k in PARAM_NAMES:
         v, s = getattr(fit.params, k), fit.std_errors[k]
         lines.append(f"  {k:6s} = {v: .6g} +- {s:.3g} {PARAM_UNITS[k]}")
@@ -96,7 +160,9 @@ def _fit_stage(rec, args: argparse.Namespace, actuator, stage, meta: dict, sourc
     if args.kind == "step":
         fit = fit_step(rec, b1=stage.b1)
     else:
-        fit = fit_frf(rec, b1=stage.b1, period=period)
+        delay = (args.delay if args.delay_samples is None
+                 else args.delay_samples * rec.sample_time)
+        fit = fit_frf(rec, b1=stage.b1, period=period, delay=delay)
     stage = fit.params
     meta["fit"]["stage"] = fit.quality()
     lines.append(f"stage (eq. 41) from a {args.kind} record, {rec.n} samples:")
@@ -107,34 +173,39 @@ def _fit_stage(rec, args: argparse.Namespace, actuator, stage, meta: dict, sourc
                  f"a0 = {stage.a0:.6g}, b0 = {stage.b0:.6g} (b1 = {stage.b1:g} kept, "
                  "not identified)")
     if args.kind == "frf":
-        lines.append(f"  half-power check: zeta = {fit.first_guess['zeta_half_power']:.4f}")
+        how = "fitted" if fit.delay_fitted else "fixed"
+        err = f" +- {fit.std_errors['delay'] / rec.sample_time:.3g}" if fit.delay_fitted else ""
+        lines.append(f"  delay = {fit.delay:.4g} s ({fit.delay / rec.sample_time:.4g}{err} "
+                     f"samples, {how}); half-power check: zeta = "
+                     f"{fit.first_guess['zeta_half_power']:.4f}")
     return fit
 
 
 def run(args: argparse.Namespace) -> int:
-    """Read, validate, fit, report, and write the model file and the figure.
+    """Check the paths, read, check, fit, report, and write the model file and the figure.
 
     ``args`` are the parsed options; returns the exit status.
     """
     from ..hysteresis import BoucWenParams
-    from ..identify.data import parse_list, read_record
+    from ..identify.data import check_plausible, parse_list, read_record, validate
     from ..io.model_file import load_model, save_model
     from ..stage import StageParams
 
+    out, png = _check_options(args)
     data = Path(args.data)
-    out = Path(args.out)
-    if not out.parent.is_dir():
-        raise ValueError(f"output folder {str(out.parent)!r} does not exist")
-    columns = parse_list(args.columns, "--columns")
-    units = parse_list(args.units, "--units")
-    rec = read_record(data, columns, units)
+    rec = read_record(data, parse_list(args.columns, "--columns"),
+                      parse_list(args.units, "--units"))
+    emit([rec.describe()] + ([rec.note()] if rec.note() else []))
+    validate(rec)  # NaN, a corrupt cell, the sampling: before the checks of plausibility
+    if not args.force:
+        check_plausible(rec, args.u_min, args.u_max, hint=_FORCE_HINT)
     if args.model:
         actuator, stage, meta = load_model(args.model)
     else:
         actuator, stage = BoucWenParams(), StageParams.paper()
         meta = {"sources": [], "fit": {}}
-    source = {"file": str(data), "kind": args.kind, "columns": list(rec.columns),
-              "units": list(rec.units), "samples": rec.n, "sha256": _sha256(data)}
+    source = {"file": str(data), "kind": args.kind, **rec.settings(), "sha256": _sha256(data),
+              "u_limits_v": [args.u_min, args.u_max], "forced": bool(args.force)}
     lines: list[str] = []
     if args.kind == "hysteresis":
         fit = _fit_actuator(rec, args, meta, lines)
@@ -149,13 +220,14 @@ def run(args: argparse.Namespace) -> int:
     meta["sources"].append(source)
     save_model(out, actuator, stage, meta)
     lines.append(f"wrote {out}")
-    if not args.no_plot:
+    if png is not None:
         from .. import plots
 
-        png = Path(args.plot) if args.plot else out.with_suffix(".png")
         figure = (plots.hysteresis_fit_figure(fit) if args.kind == "hysteresis"
                   else plots.stage_fit_figure(fit))
         plots.save(figure, png)
         lines.append(f"wrote {png}")
-    print("\n".join(lines))
+    emit(lines)
+    for w in getattr(fit, "warnings", []):
+        emit([f"piezoscan identify: warning: {w}"], sys.stderr)
     return 0

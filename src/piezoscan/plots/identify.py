@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from ..units import NM_PER_M, UM_PER_M
 from .style import axis_label, figure
 
-__all__ = ["hysteresis_fit_figure", "stage_fit_figure"]
+__all__ = ["hysteresis_fit_figure", "magnitude_limits", "stage_fit_figure"]
 
 
 def hysteresis_fit_figure(fit) -> Figure:
@@ -35,7 +35,7 @@ def hysteresis_fit_figure(fit) -> Figure:
     ax1.set_xlabel(axis_label("voltage u", "V"))
     ax1.set_ylabel(axis_label("displacement x", "µm"))
     ax1.set_title(f"hysteresis fit: RMSE {fit.rmse * NM_PER_M:.2f} nm, "
-                  f"NRMSE {100 * fit.nrmse:.3f} %")
+                  f"NRMSE {100 * fit.nrmse:.3f} %", fontsize="medium")
     ax1.legend(loc="upper left")
     ax2.plot(rec.t, (rec.x - fit.x_fit) * NM_PER_M, lw=0.5, color="C3")
     ax2.set_xlabel(axis_label("time", "s"))
@@ -62,16 +62,35 @@ def _step_axes(ax1, ax2, c: dict) -> None:
     ax2.set_xlabel(axis_label("time", "s"))
 
 
+def magnitude_limits(c: dict) -> tuple[float, float]:
+    """y range of an FRF magnitude plot, µm/V: the fitted points and the fit over the band.
+
+    Unexcited bins (H = Pux / Puu with Puu near 0) are left out of the range; they are drawn,
+    but clipped, and would otherwise blow the axis up to 1e5 µm/V.
+    """
+    f, H, Hf, used = c["f"], c["H"], c["H_fit"], c["used"]
+    fu = f[used]
+    band = (f >= fu.min()) & (f <= fu.max())
+    vals = np.concatenate([np.abs(H[used]), np.abs(Hf[band])]) * UM_PER_M
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if not vals.size:
+        return 1e-3, 1.0
+    return float(vals.min()) / 2.0, float(vals.max()) * 2.0
+
+
 def _bode_axes(ax1, ax2, c: dict) -> None:
     f, H, Hf, used = c["f"], c["H"], c["H_fit"], c["used"]
     fu = f[used]
     keep = (f >= 0.5 * fu.min()) & (f <= 2.0 * fu.max())
+    if "Puu" in c:  # outside the fitted band: only bins the input excites at all
+        keep &= c["Puu"] > 1e-6 * np.max(c["Puu"])
     ax1.loglog(f[keep], np.abs(H[keep]) * UM_PER_M, ".", ms=2, color="0.7",
                label="H1 outside the fitted band")
     ax1.loglog(f[used], np.abs(H[used]) * UM_PER_M, ".", ms=3, color="k", label="H1 (fitted)")
     ax1.loglog(f[keep], np.abs(Hf[keep]) * UM_PER_M, lw=1, color="C0", label="fit")
+    ax1.set_ylim(*magnitude_limits(c))
     ax1.set_ylabel(axis_label("|H|", "µm/V"))
-    ax1.legend()
+    ax1.legend(loc="lower left", fontsize="small")
     ax2.semilogx(f[keep], _phase_deg(H[keep]), ".", ms=2, color="0.7")
     ax2.semilogx(f[used], _phase_deg(H[used]), ".", ms=3, color="k")
     ax2.semilogx(f[keep], _phase_deg(Hf[keep]), lw=1, color="C0")
@@ -99,6 +118,12 @@ def stage_fit_figure(fit) -> Figure:
         _step_axes(ax1, ax2, fit.curves)
     else:
         _bode_axes(ax1, ax2, fit.curves)
-    ax1.set_title(f"{fit.method} fit: fn {fit.natural_frequency_hz:.1f} Hz, "
-                  f"zeta {fit.zeta:.4f}, gain {fit.gain * UM_PER_M:.4f} µm/V")
+    title = (f"{fit.method} fit: fn {fit.natural_frequency_hz:.1f} Hz, "
+             f"zeta {fit.zeta:.4f}, gain {fit.gain * UM_PER_M:.4f} µm/V")
+    if getattr(fit, "delay_fitted", None) is not None and fit.method == "frf":
+        title += f", delay {fit.delay * 1e6:.3g} µs"
+    ax1.set_title(title, fontsize="medium")
+    if getattr(fit, "warnings", None):
+        ax2.text(0.01, 0.02, "model does not fit: see the warnings", transform=ax2.transAxes,
+                 color="C3", fontsize="small")
     return fig
