@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -69,6 +68,7 @@ from .scenario_sections import (
     sensor_params,
     stage_params,
 )
+from .toml_file import parse_toml, read_text_file
 
 __all__ = [
     "ScenarioError",
@@ -400,11 +400,7 @@ def loads_scenario(
     text: str, base_dir: str | Path = ".", source: str = "<string>"
 ) -> Scenario:
     """Read a scenario from TOML text (see :func:`parse_scenario`)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: TOML syntax error: {exc}") from None
-    return parse_scenario(data, base_dir, source)
+    return parse_scenario(parse_toml(text, source, ScenarioError), base_dir, source)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -425,17 +421,8 @@ def load_scenario(path: str | Path) -> Scenario:
         One line naming the key at fault and what is allowed (also for a missing file or a
         TOML syntax error).
     """
-    p = Path(path)
-    source = str(path)
-    if not p.exists():
-        raise ScenarioError(f"scenario file {source} not found")
-    if not p.is_file():
-        raise ScenarioError(f"scenario file {source} is not a file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{source}: cannot read the scenario: {exc}") from None
-    return loads_scenario(text, p.resolve().parent, source)
+    text = read_text_file(path, "scenario file", ScenarioError)
+    return loads_scenario(text, Path(path).resolve().parent, str(path))
 
 
 def scenario_with_model(scenario: Scenario, model_path: str | Path) -> Scenario:

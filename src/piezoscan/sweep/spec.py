@@ -50,6 +50,7 @@ import numpy as np
 
 from ..io.scenario import Scenario, parse_scenario
 from ..io.scenario_schema import ScenarioError
+from ..io.toml_file import parse_toml, read_text_file
 from ..run_metrics import METRIC_COLUMNS
 from .axes import (
     Ctx,
@@ -308,11 +309,7 @@ def parse_spec(data: dict[str, Any], base_dir: str | Path = ".", source: str = "
 
 def loads_spec(text: str, base_dir: str | Path = ".", source: str = "<spec>") -> SweepSpec:
     """Read a spec from TOML text (see :func:`parse_spec`)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepSpecError(f"{source}: TOML syntax error: {exc}") from None
-    return parse_spec(data, base_dir, source)
+    return parse_spec(parse_toml(text, source, SweepSpecError), base_dir, source)
 
 
 def load_spec(path: str | Path) -> SweepSpec:
@@ -324,15 +321,8 @@ def load_spec(path: str | Path) -> SweepSpec:
         One line naming the file and the key at fault (also for a missing file or a TOML
         syntax error).
     """
-    p = Path(path)
-    if not p.is_file():
-        what = "is not a file" if p.exists() else "not found"
-        raise SweepSpecError(f"sweep spec {path} {what}")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SweepSpecError(f"{path}: cannot read the spec: {exc}") from None
-    return loads_spec(text, p.resolve().parent, str(path))
+    text = read_text_file(path, "sweep spec", SweepSpecError)
+    return loads_spec(text, Path(path).resolve().parent, str(path))
 
 
 def example_spec_path() -> Path:
