@@ -33,10 +33,7 @@ fake numbers.
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
-import os
-import platform
 import re
 import statistics
 import subprocess
@@ -47,6 +44,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from bench_machine import machine  # noqa: E402
 
 _HERE = Path(__file__).resolve().parent
 try:  # an installed piezoscan, else the source tree next to this file
@@ -240,29 +238,6 @@ def format_realtime(rt: dict | None) -> str:
     return "\n".join(lines)
 
 
-def machine() -> dict:
-    """CPU, core count, versions, compiler and date of the run."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    cc = find_compiler()
-    version = None
-    if cc is not None:
-        proc = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False)
-        version = proc.stdout.splitlines()[0] if proc.stdout else None
-    import numba
-
-    return {"cpu": cpu, "nproc": os.cpu_count(), "python": platform.python_version(),
-            "numpy": np.__version__, "numba": numba.__version__, "cc": version,
-            "date": datetime.date.today().isoformat(),
-            "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command line: run the benchmark, print the tables, optionally write JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -274,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     if find_compiler() is None:
         print("bench_export: no C compiler (cc, gcc, clang or $CC): nothing to time")
         return 1
-    info = machine()
+    info = machine(find_compiler())
     print(f"machine: {info['cpu']}, {info['nproc']} cores; python {info['python']}, numba "
           f"{info['numba']}; {info['cc']}; {info['date']}; load {info['load_average_1min']}")
     res = measure(quick=args.quick, rt_seconds=args.rt_seconds)

@@ -29,11 +29,7 @@ equality of the signals is (tests/test_benchmarks.py).
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
-import os
-import platform
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -41,6 +37,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from bench_machine import machine  # noqa: E402
 
 _HERE = Path(__file__).resolve().parent
 try:  # an installed piezoscan, else the source tree next to this file
@@ -165,37 +162,6 @@ def time_chain_step(config: LoopConfig, n: int, repeats: int) -> float:
             step(x_d[k], y[k])
         best = min(best, time.perf_counter() - t0)
     return best / n
-
-
-def machine() -> dict:
-    """Where the numbers were measured: CPU model, core count, versions, date."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    cc = loop_c.compiler()
-    cc_version = None
-    if cc is not None:
-        proc = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False)
-        cc_version = proc.stdout.splitlines()[0] if proc.stdout else None
-    import control
-    import numba
-
-    return {
-        "cpu": cpu,
-        "nproc": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "control": control.__version__,
-        "cc": cc_version,
-        "date": datetime.date.today().isoformat(),
-        "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
-    }
 
 
 def measure(quick: bool = False, log=print) -> dict:
@@ -334,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="also time run_kernel with blocks switched off")
     args = parser.parse_args(argv)
 
-    info = machine()
+    info = machine(loop_c.compiler())
     print(f"machine: {info['cpu']}, {info['nproc']} cores; python {info['python']}, "
           f"numba {info['numba']}, control {info['control']}; {info['cc']}; {info['date']}; "
           f"load average {info['load_average_1min']}")
