@@ -94,9 +94,11 @@ def test_ei_undamped_equals_singhose_closed_form():
     np.testing.assert_allclose(t, [0.0, 0.005, 0.01], rtol=1e-14)
 
 
-@pytest.mark.parametrize("name", ["zv", "zvd", "zvdd", "ei"])
-@pytest.mark.parametrize("damping", [0.0, 0.025, ZETA, 0.3, 0.9])
+@pytest.mark.parametrize("name", ["zv", "zvd", "zvdd", "mzv", "ei"])
+@pytest.mark.parametrize("damping", [0.0, 0.025, ZETA, 0.29, 0.9])
 def test_amplitudes_sum_to_one_are_positive_and_times_start_at_zero(name, damping):
+    if damping >= SHAPERS[name].damping.high:
+        pytest.skip(f"{name} is defined below damping {SHAPERS[name].damping.high}")
     a, t = design(name, F_N, damping)
     assert abs(a.sum() - 1.0) < 1e-14
     assert np.all(a > 0)
@@ -104,7 +106,7 @@ def test_amplitudes_sum_to_one_are_positive_and_times_start_at_zero(name, dampin
 
 
 def test_registry_holds_the_four_shapers_and_design_dispatches_to_them():
-    assert set(SHAPERS) == {"zv", "zvd", "zvdd", "ei"}
+    assert set(SHAPERS) == {"zv", "zvd", "zvdd", "mzv", "ei", "2hump_ei", "3hump_ei"}
     for name, fn in SHAPERS.items():
         a1, t1 = design(name, F_N, ZETA)
         a2, t2 = fn(F_N, ZETA)
@@ -139,29 +141,24 @@ def test_ei_undamped_has_exactly_its_tolerance_at_design():
     assert abs(residual_vibration(a, t, F_N, 0.0) - 0.05) < 1e-12
 
 
-def test_ei_damped_design_point_is_near_tolerance_as_closed_form_predicts():
-    # K-weighted phasors at design are the undamped EI pattern scaled by K^2 / sum(raw).
-    k, _ = _k_and_td(WN, ZETA)
-    raw_sum = 0.25 * 1.05 * (1 + k**2) + 0.5 * 0.95 * k
+def test_ei_damped_design_point_equals_its_tolerance():
+    # The solved EI keeps its hump at Vtol with damping (the old K-weighted form gave 0.043).
     a, t = ei(F_N, ZETA)
-    v = residual_vibration(a, t, F_N, ZETA)
-    assert v == pytest.approx(0.05 * k**2 / raw_sum, rel=1e-12)
-    assert 0.04 < v <= 0.05
+    assert residual_vibration(a, t, F_N, ZETA) == pytest.approx(0.05, abs=1e-9)
 
 
 @pytest.mark.parametrize("damping", [0.0, ZETA, 0.1])
 def test_ei_stays_within_tolerance_over_wide_band_with_two_zeros(damping):
-    # Hump (= tolerance when undamped) at the design frequency, a dip on either side (exact
-    # zeros when undamped, shallow minima with damping), <= 5 % over +-19 % of frequency.
+    # Hump of height Vtol at the design frequency, an exact zero on either side, <= 5 % over
+    # +-14 % of frequency.
     a, t = ei(F_N, damping)
-    ratio = np.linspace(0.81, 1.19, 761)
+    ratio = np.linspace(0.8, 1.2, 8001)
     v = residual_vibration_curve(a, t, ratio * F_N, damping)
-    at_design = residual_vibration(a, t, F_N, damping)
-    assert v.max() <= 0.05 + 1e-12
-    assert v[ratio < 1].min() < at_design / 4
-    assert v[ratio > 1].min() < at_design / 4
-    if damping == 0.0:
-        assert v[ratio < 1].min() < 1e-3 and v[ratio > 1].min() < 1e-3
+    low = np.argmin(np.where(ratio < 1, v, np.inf))
+    high = np.argmin(np.where(ratio > 1, v, np.inf))
+    assert v[low] < 1e-3 and v[high] < 1e-3
+    assert v[low : high + 1].max() <= 0.05 + 1e-9
+    assert ratio[low] < 0.87 and ratio[high] > 1.13
 
 
 def test_ei_band_below_five_percent_is_wider_than_zvd_band():
@@ -253,7 +250,8 @@ def _simulated_residual(u: np.ndarray, t_grid: np.ndarray, i_last: int, wn, zeta
         ("zvd", F_N, 0.025, F_N, ZETA),
         ("zvd", F_N, ZETA, 0.9 * F_N, ZETA),
         ("zvdd", F_N, ZETA, 1.25 * F_N, 0.03),
-        ("ei", F_N, ZETA, F_N, ZETA),
+        ("mzv", F_N, ZETA, 1.1 * F_N, ZETA),
+        ("ei", F_N, 0.0, F_N, ZETA),
     ],
 )
 def test_closed_form_residual_agrees_with_lsim(name, design_f, design_zeta, plant_f, plant_zeta):

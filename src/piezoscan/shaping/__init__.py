@@ -9,9 +9,12 @@ with a command cancels the residual vibration of a lightly damped second-order m
 ``wd = wn sqrt(1 - zeta^2)`` and the damped period ``Td = 2 pi / wd``
 (:func:`~piezoscan.shaping.designs.damped_period`).
 
-- :mod:`~piezoscan.shaping.designs`: the designs :func:`zv`, :func:`zvd`, :func:`zvdd` and
-  :func:`ei`, each a pure function of ``(frequency_hz, damping)``, collected in the registry
-  :data:`SHAPERS` and reached by name through :func:`design`;
+- :mod:`~piezoscan.shaping.designs`: the designs :func:`zv`, :func:`zvd`, :func:`zvdd`,
+  :func:`mzv` and the EI family :func:`ei`, :func:`two_hump_ei`, :func:`three_hump_ei`
+  (solved numerically in :mod:`~piezoscan.shaping.insensitive`, with a
+  ``vibration_tolerance``), each a pure function of ``(frequency_hz, damping)``, collected in
+  the registry :data:`SHAPERS` (each entry with its damping range and impulse count), reached
+  by name through :func:`design`, and :func:`convolve` for several modes;
 - :mod:`~piezoscan.shaping.residual`: :func:`residual_vibration` (Singer-Seering closed
   form), its sweeps :func:`residual_vibration_curve` and :func:`worst_residual_vibration`,
   and :func:`taps_residual_vibration` for a shaper digitised by :func:`digitize`;
@@ -35,7 +38,13 @@ __getattr__, __dir__ = lazy_exports(
         "Shaper": ".designs",
         "damped_period": ".designs",
         "design": ".designs",
+        "ShaperSpec": ".designs",
+        "TOLERANCE_SHAPERS": ".designs",
+        "convolve": ".designs",
         "ei": ".designs",
+        "mzv": ".designs",
+        "three_hump_ei": ".designs",
+        "two_hump_ei": ".designs",
         "zv": ".designs",
         "zvd": ".designs",
         "zvdd": ".designs",

@@ -1,9 +1,11 @@
-"""Shaper designs: ZV, ZVD, ZVDD and EI impulse sequences, and the registry that names them.
+"""Shaper designs: ZV, ZVD, ZVDD, MZV and the EI family, and the registry that names them.
 
 Each design is a pure function ``f(frequency_hz, damping) -> (amplitudes, times_s)`` for the
 mode ``G(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)``, ``wn = 2 pi frequency_hz`` (the *undamped*
-natural frequency). :data:`SHAPERS` maps each name to its design and :func:`design` reaches a
-design by name. The paper's shaper (MATH.md section 5, "ZVDS") is :func:`zvd`.
+natural frequency); the EI family (:mod:`.insensitive`) also takes ``vibration_tolerance``.
+:data:`SHAPERS` maps each name to its :class:`ShaperSpec` (design, damping range, impulse
+count), :func:`design` reaches a design by name and :func:`convolve` combines shapers for
+several modes. The paper's shaper (MATH.md section 5, "ZVDS") is :func:`zvd`.
 """
 
 from __future__ import annotations
@@ -12,25 +14,37 @@ import inspect
 import math
 import textwrap
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import Interval
 from .checks import check_damping, check_frequency
+from .insensitive import (
+    DAMPING_RANGES,
+    EI_VIBRATION_TOLERANCE,
+    ei,
+    three_hump_ei,
+    two_hump_ei,
+)
 
 __all__ = [
     "EI_VIBRATION_TOLERANCE",
     "SHAPERS",
+    "TOLERANCE_SHAPERS",
     "Shaper",
+    "ShaperSpec",
+    "convolve",
     "damped_period",
     "design",
     "ei",
+    "mzv",
+    "three_hump_ei",
+    "two_hump_ei",
     "zv",
     "zvd",
     "zvdd",
 ]
-
-#: Vibration tolerance of the :func:`ei` shaper (5 %).
-EI_VIBRATION_TOLERANCE = 0.05
 
 Shaper = tuple[np.ndarray, np.ndarray]
 """An impulse sequence ``(amplitudes, times_s)``."""
@@ -217,64 +231,88 @@ zvdd = _binomial_design(
 )
 
 
-@_documented(
-    """Extra-insensitive (EI) shaper, vibration tolerance ``Vtol = 5 %``.
-
-    Three impulses that accept ``Vtol`` of residual vibration at the design frequency in
-    exchange for a much wider band of low vibration: the sensitivity curve has a hump of
-    height ``Vtol`` at the design frequency and two zeros on either side of it, and stays
-    below ``Vtol`` over roughly +-20 % of frequency.
-
-    Uses the standard closed form. For an undamped mode it is exact (Singhose, Seering and
-    Singer 1994): amplitudes ``(1 + Vtol)/4, (1 - Vtol)/2, (1 + Vtol)/4`` at ``0, T/2, T``.
-    For a damped mode the amplitudes are weighted by the decay ratio ``K`` per half period,
-    exactly as ZVD's are, and normalised::
-
-        A = [(1 + Vtol)/4, K (1 - Vtol)/2, K^2 (1 + Vtol)/4] / sum,   t = [0, Td/2, Td]
-
-    (the same approximation as Klipper's ``klippy/extras/shaper_defs.py``). It keeps the
-    shape of the curve, but with damping its hump is lower than ``Vtol``: the residual
-    vibration at the design point is ``Vtol K^2 / sum`` (0.0432 at zeta = 0.045), and the
-    band below ``Vtol`` is slightly wider than in the undamped case.
-    """,
-    amplitudes="Three amplitudes that sum to 1.",
-    times="``[0, Td/2, Td]`` in s.",
-    references="""
-    W. Singhose, W. Seering, N. Singer, "Residual vibration reduction using vector diagrams
-    to generate shaped inputs", J. Mech. Design 116(2), 654-659 (1994).
-    W. Singhose, "Command shaping for flexible systems: a review of the first 50 years",
-    Int. J. Precis. Eng. Manuf. 10(4), 153-168 (2009).
-    """,
-)
-def ei(frequency_hz: float, damping: float) -> Shaper:
+def mzv(frequency_hz: float, damping: float) -> Shaper:
     frequency_hz = check_frequency("frequency_hz", frequency_hz)
     damping = check_damping("damping", damping)
-    k, td = _damped_terms(frequency_hz, damping)
-    v = EI_VIBRATION_TOLERANCE
-    raw = np.array([0.25 * (1.0 + v), 0.5 * (1.0 - v) * k, 0.25 * (1.0 + v) * k * k])
-    return raw / raw.sum(), np.array([0.0, 0.5 * td, td])
+    td = damped_period(frequency_hz, damping)
+    k3 = math.exp(-2.0 * math.pi * damping / (3.0 * math.sqrt(1.0 - damping * damping)))
+    raw = np.array([1.0, k3, k3 * k3])
+    return raw / raw.sum(), td / 3.0 * np.arange(3, dtype=np.float64)
 
 
-#: Registry of shaper designs, ``name -> f(frequency_hz, damping) -> (amplitudes, times_s)``:
-#: the one list of shaper names (:data:`piezoscan.loop.SHAPER_NAMES` is ``"none"`` and these).
-SHAPERS: dict[str, Design] = {
-    "zv": zv,
-    "zvd": zvd,
-    "zvdd": zvdd,
-    "ei": ei,
+mzv = _documented(
+    """Modified zero-vibration (MZV) shaper: three positive impulses a third of ``Td`` apart.
+
+    Exact for the damped mode, derived with Singhose's vector diagram: at ``wd`` the impulses
+    at ``0, Td/3, 2Td/3`` are phasors 120 degrees apart, weighted by ``exp(zeta wn t_i)``
+    relative to the last, and three phasors 120 degrees apart sum to zero exactly when their
+    lengths are equal: ``A_1 = A_2 / K3 = A_3 / K3^2``. Hence ``A = [1, K3, K3^2] / (1 + K3 +
+    K3^2)`` with ``K3 = exp(-2 pi zeta / (3 sqrt(1 - zeta^2)))``, the decay over a third of a
+    damped period, and ``V(f0) = 0`` for every ``zeta`` in [0, 1). Its duration is ``2Td/3``,
+    between ZV's ``Td/2`` and ZVD's ``Td``. (Klipper's ``mzv`` is a different three-impulse
+    shaper, spaced ``3Td/8``.)""",
+    amplitudes="``[1, K3, K3^2] / (1 + K3 + K3^2)``; they sum to 1.",
+    times="``[0, Td/3, 2 Td/3]`` in s.",
+    references="""
+    W. Singhose, W. Seering, N. Singer, "Shaping inputs to reduce vibration: a vector diagram
+    approach", Proc. IEEE ICRA, 922-927 (1990).
+    """,
+)(mzv)
+
+
+@dataclass(frozen=True)
+class ShaperSpec:
+    """A registry entry: the design, the damping it is defined for and its impulse count.
+
+    Calling the entry calls the design: ``spec(frequency_hz, damping[, vibration_tolerance])``
+    (the tolerance only where ``tolerance`` is True).
+    """
+
+    name: str
+    function: Callable[..., Shaper]
+    damping: Interval
+    """Damping ratios the design is defined for (``design`` refuses others)."""
+    impulses: int
+    tolerance: bool = False
+    """Whether the design takes a ``vibration_tolerance`` (the EI family)."""
+
+    def __call__(self, frequency_hz: float, damping: float, *args: float) -> Shaper:
+        return self.function(frequency_hz, damping, *args)
+
+
+_ALL_DAMPING = Interval(0.0, 1.0, high_open=True)
+
+#: Registry of shaper designs, ``name -> ShaperSpec`` (callable as the design itself): the one
+#: list of shaper names (:data:`piezoscan.loop.SHAPER_NAMES` is ``"none"`` and these).
+SHAPERS: dict[str, ShaperSpec] = {
+    "zv": ShaperSpec("zv", zv, _ALL_DAMPING, 2),
+    "zvd": ShaperSpec("zvd", zvd, _ALL_DAMPING, 3),
+    "zvdd": ShaperSpec("zvdd", zvdd, _ALL_DAMPING, 4),
+    "mzv": ShaperSpec("mzv", mzv, _ALL_DAMPING, 3),
+    "ei": ShaperSpec("ei", ei, DAMPING_RANGES["ei"], 3, True),
+    "2hump_ei": ShaperSpec("2hump_ei", two_hump_ei, DAMPING_RANGES["2hump_ei"], 4, True),
+    "3hump_ei": ShaperSpec("3hump_ei", three_hump_ei, DAMPING_RANGES["3hump_ei"], 5, True),
 }
 
+TOLERANCE_SHAPERS = tuple(name for name, spec in SHAPERS.items() if spec.tolerance)
+"""The shapers that take a vibration tolerance (the EI family)."""
 
-def design(name: str, frequency_hz: float, damping: float) -> Shaper:
+
+def design(
+    name: str, frequency_hz: float, damping: float, vibration_tolerance: float | None = None
+) -> Shaper:
     """Design a shaper from the :data:`SHAPERS` registry by name.
 
     Parameters
     ----------
     name : str
-        A key of :data:`SHAPERS`: ``"zv"``, ``"zvd"``, ``"zvdd"`` or ``"ei"``.
+        A key of :data:`SHAPERS`: ``"zv"``, ``"zvd"``, ``"zvdd"``, ``"mzv"``, ``"ei"``,
+        ``"2hump_ei"`` or ``"3hump_ei"``.
     frequency_hz, damping : float
         The mode, as for each design: undamped natural frequency in Hz (finite, > 0) and
-        damping ratio in [0, 1).
+        damping ratio in the entry's range (``SHAPERS[name].damping``).
+    vibration_tolerance : float or None
+        For the EI family only: ``Vtol`` in [0.01, 0.1]; None is its default, 5 %.
 
     Returns
     -------
@@ -284,12 +322,70 @@ def design(name: str, frequency_hz: float, damping: float) -> Shaper:
     Raises
     ------
     ValueError
-        For an unknown ``name`` (the message lists the allowed names) or out-of-range
-        parameters.
+        For an unknown ``name`` (the message lists the allowed names), out-of-range
+        parameters (damping outside the entry's range: one line naming the shaper and the
+        range), or a tolerance given to a shaper that has none.
     """
     try:
-        shaper = SHAPERS[name]
+        spec = SHAPERS[name]
     except (KeyError, TypeError):
         allowed = ", ".join(repr(n) for n in SHAPERS)
         raise ValueError(f"name = {name!r} is not a known shaper; allowed: {allowed}") from None
-    return shaper(frequency_hz, damping)
+    damping = check_damping("damping", damping)
+    if not spec.damping.contains(damping):
+        raise ValueError(
+            f"shaper {name!r} is defined for damping in {spec.damping.text()}: got {damping!r}"
+        )
+    if vibration_tolerance is None:
+        return spec(frequency_hz, damping)
+    if not spec.tolerance:
+        allowed = ", ".join(repr(n) for n in TOLERANCE_SHAPERS)
+        raise ValueError(
+            f"shaper {name!r} takes no vibration_tolerance; only {allowed} do"
+        )
+    return spec(frequency_hz, damping, vibration_tolerance)
+
+
+def convolve(*shapers: Shaper) -> Shaper:
+    """The convolution of impulse sequences: one shaper for several modes.
+
+    Applying the result equals applying each shaper in turn, so it cancels what each cancels:
+    its residual vibration at any mode is the product of the factors' (:func:`.residual`).
+    Impulses that fall at the same time (within 1e-12 of the longest time) are merged.
+
+    Parameters
+    ----------
+    *shapers : tuple of (amplitudes, times_s)
+        One or more impulse sequences (for example one :func:`design` per mode).
+
+    Returns
+    -------
+    amplitudes, times_s : numpy.ndarray
+        The combined sequence, times increasing; the amplitudes sum to the product of the
+        factors' sums (1 for designs).
+
+    Raises
+    ------
+    ValueError
+        For no shapers or a malformed one.
+    """
+    from .checks import check_impulses
+
+    if not shapers:
+        raise ValueError("convolve needs at least one shaper (amplitudes, times_s)")
+    amps, times = np.ones(1), np.zeros(1)
+    for i, shaper in enumerate(shapers):
+        try:
+            a, t = shaper
+        except (TypeError, ValueError):
+            raise ValueError(f"shapers[{i}] must be a pair (amplitudes, times_s)") from None
+        a, t = check_impulses(a, t)
+        amps = np.outer(amps, a).ravel()
+        times = np.add.outer(times, t).ravel()
+    order = np.argsort(times, kind="stable")
+    amps, times = amps[order], times[order]
+    tol = 1e-12 * max(float(np.max(np.abs(times))), 1e-300)
+    start = np.concatenate(([True], np.diff(times) > tol))
+    groups = np.cumsum(start) - 1
+    merged = np.bincount(groups, weights=amps)
+    return merged, times[start]
