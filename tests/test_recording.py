@@ -59,3 +59,18 @@ def test_blocks_of_any_size_give_the_same_run(case, monkeypatch):
 def test_unknown_signal_is_named_in_one_line():
     with pytest.raises(ValueError, match=r"record = 'z' is not a signal; allowed: 'all', 'none'"):
         simulate(CASES["rmrac"], _x_d(), record=["x", "z"])
+
+
+def test_a_subset_writes_only_its_signals_and_none_refuses_to_write(case, tmp_path):
+    cfg, x_d, mask, full = case
+    part = simulate(cfg, x_d, record=["x", "u_a"])
+    assert part.recorded() == ("t", "x_d", "x", "u_a")
+    part.to_csv(tmp_path / "part.csv")
+    header = (tmp_path / "part.csv").read_text().splitlines()[0]
+    assert header == "t [s],x_d [m],x [m],u_a [V]"
+    with np.load(part.to_npz(tmp_path / "part.npz")) as z:
+        assert sorted(z.files) == ["t", "u_a", "x", "x_d"]
+        np.testing.assert_array_equal(z["u_a"], full.u_a)
+    lean = simulate(cfg, x_d, record="none", mask=mask)
+    with pytest.raises(ValueError, match="holds no signal"):
+        lean.to_csv(tmp_path / "none.csv")

@@ -72,6 +72,15 @@ class LoopResult:
         1 where the amplifier saturated.
     config : LoopConfig
         The configuration that produced the run.
+    gains : tuple of float, optional
+        The controller's gains at the end of the run (phi0, phi1, phi2; zeros for PID and open
+        loop), kept even when the signals are not (``simulate(record="none")``).
+    scores : dict, optional
+        The run's scores (:func:`piezoscan.run_metrics.scores`) when ``simulate`` was given a
+        ``mask``.
+
+    Signals that ``simulate(record=...)`` did not keep are empty arrays; :meth:`recorded` names
+    the others.
     """
 
     t: np.ndarray
@@ -94,8 +103,15 @@ class LoopResult:
     scores: dict | None = None
 
     def as_array(self) -> np.ndarray:
-        """All signals as columns (n x len(SIGNALS)), in the order of :data:`SIGNALS`."""
-        return np.column_stack([getattr(self, name) for name in SIGNALS])
+        """The recorded signals as columns (n x len(recorded())), in the order of SIGNALS."""
+        return np.column_stack([getattr(self, name) for name in self._kept()])
+
+    def _kept(self) -> tuple[str, ...]:
+        names = self.recorded()
+        if not names:
+            raise ValueError("this result holds no signal (the run was simulated with "
+                             "record='none'); run it with record='all' or a list of signals")
+        return names
 
     def final_gains(self) -> tuple[float, float, float]:
         """RMRAC gains at the end of the run."""
@@ -119,28 +135,33 @@ class LoopResult:
         return None if first is None else (first[0], float(self.t[first[1]]))
 
     def to_npz(self, path: str | Path, units: bool = False) -> Path:
-        """Write every signal to a compressed NPZ file; return the path.
+        """Write the recorded signals (all, unless ``simulate(record=...)`` kept fewer) to a
+        compressed NPZ file; return the path.
 
         With ``units``, two more arrays name them: ``signals`` (the names of :data:`SIGNALS`)
         and ``units`` (the unit of each, :data:`SIGNAL_UNITS`), so
         ``dict(zip(z["signals"], z["units"]))`` reads them back.
         """
         path = Path(path)
-        arrays: dict[str, Any] = {name: getattr(self, name) for name in SIGNALS}
+        names = self._kept()
+        arrays: dict[str, Any] = {name: getattr(self, name) for name in names}
         if units:
-            arrays["signals"] = np.array(SIGNALS)
-            arrays["units"] = np.array([SIGNAL_UNITS[n] for n in SIGNALS])
+            arrays["signals"] = np.array(names)
+            arrays["units"] = np.array([SIGNAL_UNITS[n] for n in names])
         np.savez_compressed(path, **arrays)
         return path
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write every signal to CSV with a header naming signals and SI units; return the path.
+        """Write the recorded signals to CSV with a header naming them and their SI units.
+
+        Returns the path.
 
         Rows are formatted a block at a time, so writing needs little memory beyond the run.
         """
         path = Path(path)
-        header = [f"{n} [{SIGNAL_UNITS[n]}]" for n in SIGNALS]
-        columns = [getattr(self, name) for name in SIGNALS]
+        names = self._kept()
+        header = [f"{n} [{SIGNAL_UNITS[n]}]" for n in names]
+        columns = [getattr(self, name) for name in names]
         n = self.t.shape[0]
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
