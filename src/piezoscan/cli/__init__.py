@@ -107,8 +107,11 @@ def main(argv: list[str] | None = None) -> int:
             return 130
         except BrokenPipeError:
             return closed_pipe()
-    if not flush_stdout():
+    failed = flush_stdout()
+    if failed == "pipe":
         return closed_pipe()
+    if failed is not None:
+        return error_line(name, failed)
     show_warnings(name, caught)
     return status
 

@@ -39,15 +39,18 @@ def closed_pipe() -> int:
     return 141
 
 
-def flush_stdout() -> bool:
-    """Flush standard output; False when the pipe is closed."""
+def flush_stdout() -> str | None:
+    """Flush standard output: None when it went out, "pipe" when the pipe is closed, or the
+    reason the output could not be written (a full disk, say)."""
     try:
         sys.stdout.flush()
     except BrokenPipeError:
-        return False
-    except (OSError, ValueError, AttributeError):
+        return "pipe"
+    except OSError as exc:
+        return f"cannot write the output: {exc.strerror or exc}"
+    except (ValueError, AttributeError):  # stdout closed or replaced by the caller
         pass
-    return True
+    return None
 
 
 @contextlib.contextmanager
