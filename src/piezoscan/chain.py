@@ -94,7 +94,7 @@ class ControllerArrays(NamedTuple):
     p_obs: np.ndarray
     """Observer parameters (Bouc-Wen, eq. 9)."""
     s_obs: np.ndarray
-    """Observer state (h_hat, z)."""
+    """Observer state (h_hat, the last applied voltage)."""
     amp_p: np.ndarray
     """Amplifier limits and DAC."""
 

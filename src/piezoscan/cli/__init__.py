@@ -1,9 +1,9 @@
 """The ``piezoscan`` command line: thin, every command calls the library.
 
 Each command lives in a module of its own (:mod:`.reproduce`, :mod:`.simulate`, :mod:`.excite`,
-:mod:`.identify`, :mod:`.scan`, :mod:`.export_c`, :mod:`.sil`) with ``add_arguments(parser)``
-and ``run(args)``; this module only wires them and turns bad input into a one-line error with
-exit status 2.
+:mod:`.identify`, :mod:`.scan`, :mod:`.sweep`, :mod:`.export_c`, :mod:`.sil`) with
+``add_arguments(parser)`` and ``run(args)``; this module only wires them and turns bad input
+into a one-line error with exit status 2.
 
 Building the parser is light: a command module imports the library only inside ``run()``, and
 its choices come from light modules that compile nothing, so ``piezoscan --help`` imports neither

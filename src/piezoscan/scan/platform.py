@@ -3,7 +3,7 @@
 Each axis (X, Y) has its own shaper, reference model, controller, linearizer, amplifier,
 actuator, stage and sensor, exactly as one axis of :mod:`piezoscan.loop`. The compiled kernel
 :func:`run_two_axis_kernel` steps both axes sample by sample with the same block kernels as
-:func:`piezoscan.loop.run_kernel` (:func:`~piezoscan.loop.controller_chain_step`,
+:func:`piezoscan.loop.run_kernel` (:func:`~piezoscan.chain.chain_step`,
 :func:`~piezoscan.hysteresis.bouc_wen_step`, :func:`~piezoscan.stage.second_order_step`,
 :func:`~piezoscan.stage.sensor_step`); no block's formula is written again here.
 
