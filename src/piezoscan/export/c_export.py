@@ -11,7 +11,7 @@ from ..control.registry import CONTROLLER_NAMES
 from ..loop import LoopConfig
 from . import c_runner, c_selftest
 from .c_controller import CONTROLLER_FUNCTIONS, HEADER_NAME, SOURCE_NAME, generate_controller
-from .c_source import PRECISIONS
+from .c_source import check_precision
 
 MAKEFILE = """# The piezoscan controller: its self-test and its real-time runner, with plain cc.
 #   make selftest                replay the recorded vectors through pz_step, time it
@@ -59,8 +59,10 @@ class ExportError(ValueError):
 
 
 def _check(config: LoopConfig, precision: str) -> None:
-    if precision not in PRECISIONS:
-        raise ExportError(f"precision = {precision!r} is not one of 'double', 'float'")
+    try:
+        check_precision(precision)
+    except ValueError as exc:
+        raise ExportError(str(exc)) from None
     if config.controller not in CONTROLLER_FUNCTIONS:  # pragma: no cover - registry guard
         raise ExportError(
             f"controller {config.controller!r} has no C implementation; exportable: "

@@ -24,7 +24,14 @@ import numpy as np
 from .. import __version__
 from ..loop import LoopConfig, plant_arrays
 from . import c_selftest
-from .c_source import PRECISIONS, c_array, c_functions, c_number, layout_enums, precision_prelude
+from .c_source import (
+    c_array,
+    c_functions,
+    c_number,
+    check_precision,
+    layout_enums,
+    precision_prelude,
+)
 
 IO_HEADER_NAME = "pz_io.h"
 RUNNER_NAME = "pz_rt_main.c"
@@ -299,10 +306,9 @@ def runner_files(config: LoopConfig, precision: str = "double",
     ValueError
         A precision that is not offered, or a trajectory that is not finite.
     """
-    if precision not in PRECISIONS:
-        raise ValueError(f"precision = {precision!r} is not one of 'double', 'float'")
+    check_precision(precision)
     if desired is None or len(desired) < 2:
-        desired = c_selftest.selftest_vectors(config).x_d[:c_selftest.TRACK_SAMPLES]
+        desired = c_selftest.default_track(config)
         what = f"the self-test of {origin}"
     else:
         what = origin

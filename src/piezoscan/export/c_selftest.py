@@ -25,8 +25,8 @@ LIMIT_SAMPLES = 1000
 """Samples of the step past the stage's reach that follows (an amplifier limit)."""
 REACH_FACTOR = 1.25
 """The step's height: this many times the displacement at the amplifier's upper limit."""
-TOLERANCE_V = {"double": 1e-9, "float": None}
-"""Largest accepted |u_a - expected| (V); for float a fraction of the amplifier span."""
+DOUBLE_TOLERANCE_V = 1e-9
+"""Largest accepted |u_a - expected| (V) in double; float: :data:`FLOAT_TOLERANCE_OF_SPAN`."""
 FLOAT_TOLERANCE_OF_SPAN = 1e-3
 """Float: the accepted difference as a fraction of the amplifier's voltage span."""
 TIMED_CALLS = 1_000_000
@@ -53,21 +53,25 @@ def selftest_vectors(config: LoopConfig, desired: np.ndarray | None = None) -> S
         The scenario's desired displacement (m); its first :data:`TRACK_SAMPLES` samples are
         used (default: a 12 um, 20 Hz sine about 10 um).
     """
-    n = TRACK_SAMPLES
     if desired is None or len(desired) < 2:
-        t = np.arange(n) * config.sample_time
-        desired = 10e-6 + 6e-6 * np.sin(2 * np.pi * 20.0 * t)
-    track = np.asarray(desired, dtype=float)[:n]
+        desired = default_track(config)
+    track = np.asarray(desired, dtype=float)[:TRACK_SAMPLES]
     reach = config.stage.dc_gain * config.amplifier.u_max
     x_d = np.concatenate([track, np.full(LIMIT_SAMPLES, REACH_FACTOR * reach)])
     res = simulate(config, x_d)
     return SelftestVectors(x_d, res.y, res.u_a, res.saturated)
 
 
+def default_track(config: LoopConfig) -> np.ndarray:
+    """The trajectory used when none is given: a 12 um, 20 Hz sine about 10 um (m)."""
+    t = np.arange(TRACK_SAMPLES) * config.sample_time
+    return 10e-6 + 6e-6 * np.sin(2 * np.pi * 20.0 * t)
+
+
 def tolerance(config: LoopConfig, precision: str) -> float:
     """The self-test's accepted difference, V."""
     if precision == "double":
-        return TOLERANCE_V["double"]
+        return DOUBLE_TOLERANCE_V
     return FLOAT_TOLERANCE_OF_SPAN * (config.amplifier.u_max - config.amplifier.u_min)
 
 

@@ -19,6 +19,8 @@ from importlib import resources
 
 import numpy as np
 
+from ..validation import check_choice
+
 PRECISIONS = ("double", "float")
 """The C types a program can be generated in."""
 
@@ -103,10 +105,14 @@ def layout_enums() -> str:
     return "\n".join(lines) + "\n"
 
 
+def check_precision(precision: str) -> str:
+    """``precision`` if it is one of :data:`PRECISIONS`, else one-line ``ValueError``."""
+    return check_choice("precision", precision, PRECISIONS)
+
+
 def precision_prelude(precision: str) -> str:
     """``PZ_R`` and the libm names for ``precision`` (``pz_real`` itself is typedef'd apart)."""
-    if precision not in PRECISIONS:
-        raise ValueError(f"precision = {precision!r} is not one of 'double', 'float'")
+    check_precision(precision)
     suffix = "f" if precision == "float" else ""
     names = {"FABS": "fabs", "POW": "pow", "CEIL": "ceil", "RINT": "rint"}
     lines = ["#define PZ_R(x) ((pz_real)(x))"]
@@ -145,6 +151,7 @@ def c_array(name: str, values: np.ndarray, precision: str = "double",
 
 __all__ = [
     "PRECISIONS",
+    "check_precision",
     "SNIPPET_FILES",
     "c_array",
     "c_functions",
