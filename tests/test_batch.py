@@ -56,3 +56,13 @@ def test_bad_batches_are_refused_with_one_line():
         run_batch([LoopConfig(), LoopConfig(sample_rate_hz=40e3)], x_d, mask)
     with pytest.raises(ValueError, match="mask has shape"):
         run_batch([LoopConfig()], x_d, mask[:-1])
+
+
+def test_a_disturbance_is_applied_as_simulate_applies_it(monkeypatch):
+    x_d, mask = _record()
+    f = 1e-3 * np.sin(np.arange(x_d.shape[0]) / 50.0)
+    monkeypatch.setattr(batch, "MAX_BLOCK_VALUES", 1500)  # several blocks of the record
+    got = run_batch(CONFIGS[:3], x_d, mask, disturbance=f)
+    for cfg, g in zip(CONFIGS[:3], got, strict=True):
+        assert g == scores(simulate(cfg, x_d, f), mask)
+    assert got[0] != run_batch(CONFIGS[:1], x_d, mask)[0]  # the disturbance mattered

@@ -46,7 +46,7 @@ from .chain import (
 )
 from .control.rmrac import S_PHI0, S_PHI2
 from .hysteresis import N_PARAMS as N_BW
-from .loop import LoopConfig, check_record, plant_arrays, plant_step
+from .loop import LoopConfig, check_desired, check_disturbance, plant_arrays, plant_step
 from .run_metrics import N_ACC, accumulate, scores_from_accumulator
 from .stage import sensor_step
 
@@ -77,7 +77,8 @@ def _plant_rows(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
 @njit(cache=True, nogil=True)
 def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
     """Advance one run (packed chain ``p``, ``s``; packed plant ``pp``, ``ps``; accumulator
-    ``a``) by ``noise.shape[0]`` samples from sample ``k0``; states in place."""
+    ``a``) by ``noise.shape[0]`` samples from sample ``k0``; states in place. ``x_d`` and
+    ``mask`` are the whole record's, ``f`` and ``noise`` the block's."""
     taps = param_block(p, B_TAPS)
     buf = state_block(p, s, B_BUF)
     Adm = param_block(p, B_ADM).reshape((2, 2))
@@ -104,7 +105,7 @@ def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
             taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
             amp_p, x_d[k], y, dt,
         )
-        plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
+        plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[j], dt)
         accumulate(a, x_d[k], xm, x, y, sat, mask[k])
 
 
@@ -114,6 +115,7 @@ def batch_block(x_d, f, mask, k0, noise, P, S, PP, PS, acc):
 
     ``P``, ``S`` are the runs' packed chains (one per row), ``PP``, ``PS`` their packed
     plants, ``acc`` their score accumulators (``N_ACC`` per row); all updated in place.
+    ``f`` is the block's disturbance (shared by the runs), ``noise`` the block's noise per run.
     """
     for i in prange(P.shape[0]):
         run_block(x_d, f, mask, k0, noise[i], P[i], S[i], PP[i], PS[i], acc[i])
@@ -146,7 +148,8 @@ def run_batch(
     """
     if len(configs) == 0:
         raise ValueError("configs must hold at least one LoopConfig")
-    x_d, f = check_record(x_d, disturbance)
+    x_d = check_desired(x_d)
+    f = None if disturbance is None else check_disturbance(disturbance, x_d)
     m = np.ascontiguousarray(mask, dtype=np.bool_)
     if m.shape != x_d.shape:
         raise ValueError(f"mask has shape {m.shape}, expected {x_d.shape}")
@@ -163,12 +166,14 @@ def run_batch(
     rngs = [np.random.default_rng(c.sensor.seed) for c in configs]
     n = x_d.shape[0]
     block = max(1, min(n, MAX_BLOCK_VALUES // len(configs)))
+    no_force = np.zeros(block)
     for k0 in range(0, n, block):
         b = min(block, n - k0)
+        fb = no_force[:b] if f is None else f[k0:k0 + b]
         noise = np.empty((len(configs), b))
         for i, (rng, c) in enumerate(zip(rngs, configs, strict=True)):
             noise[i] = rng.standard_normal(b) * c.sensor.noise_rms
-        batch_block(x_d, f, m, k0, noise, P, S, PP, PS, acc)
+        batch_block(x_d, fb, m, k0, noise, P, S, PP, PS, acc)
     out = []
     for i, (chain, cfg) in enumerate(zip(chains, configs, strict=True)):
         gains = None
