@@ -71,6 +71,9 @@ def _plant_rows(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
     p = plant_arrays(config)
     params = np.concatenate([p.p_act, p.Ad.ravel(), p.Bd.ravel(), p.sens_p])
     state = np.concatenate([p.s_act, p.s_stage, p.s_sens])
+    if params.shape[0] != N_PP or state.shape[0] != N_PS:  # a block's vector grew
+        raise RuntimeError(f"the plant's arrays ({params.shape[0]}, {state.shape[0]} values) "
+                           f"no longer fit the batch layout PP_*/PS_* ({N_PP}, {N_PS})")
     return params, state
 
 
