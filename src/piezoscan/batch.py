@@ -49,6 +49,7 @@ from .hysteresis import N_PARAMS as N_BW
 from .loop import LoopConfig, check_desired, check_disturbance, plant_arrays, plant_step
 from .run_metrics import N_ACC, accumulate, scores_from_accumulator
 from .stage import sensor_step
+from .validation import check_mask
 
 # Packed plant of one run: parameters [p_act | Ad | Bd | sens_p], state [s_act | s_stage | s_sens].
 PP_ACT, PP_AD, PP_BD, PP_SENS = 0, N_BW, N_BW + 4, N_BW + 8
@@ -153,9 +154,7 @@ def run_batch(
         raise ValueError("configs must hold at least one LoopConfig")
     x_d = check_desired(x_d)
     f = None if disturbance is None else check_disturbance(disturbance, x_d)
-    m = np.ascontiguousarray(mask, dtype=np.bool_)
-    if m.shape != x_d.shape:
-        raise ValueError(f"mask has shape {m.shape}, expected {x_d.shape}")
+    m = check_mask(mask, x_d.shape[0])
     rates = {c.sample_rate_hz for c in configs}
     if len(rates) != 1:
         raise ValueError(f"the runs of a batch share one sample rate, got {sorted(rates)}")

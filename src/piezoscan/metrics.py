@@ -8,14 +8,13 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import njit
+from .validation import check_mask
 
 
 def _as_mask(n: int, mask: np.ndarray | None) -> np.ndarray:
     if mask is None:
         return np.ones(n, dtype=bool)
-    mask = np.asarray(mask, dtype=bool)
-    if mask.shape != (n,):
-        raise ValueError(f"mask has shape {mask.shape}, expected ({n},)")
+    mask = check_mask(mask, n)
     if not mask.any():
         raise ValueError("the evaluation window selects no sample")
     return mask

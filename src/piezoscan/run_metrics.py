@@ -18,6 +18,7 @@ import numpy as np
 from ._jit import njit
 from .metrics import add_square, mrce
 from .units import UM_PER_M
+from .validation import check_mask
 
 A_MAX_TRUE, A_MAX_MEAS, A_SSQ_TRUE, A_SSQ_MEAS, A_N, A_XFS, A_SAT = 0, 1, 2, 4, 6, 7, 8
 """Accumulator layout: the two maxima, two compensated sums (sum, carry), counts, x_FS."""
@@ -75,7 +76,7 @@ def scores_from_accumulator(acc: np.ndarray, gains: tuple[float, float, float] |
     """
     n = int(acc[A_N])
     if n == 0:
-        raise ValueError("the scoring window selects no sample")
+        raise ValueError("the evaluation window selects no sample")
     x_fs = float(acc[A_XFS])
 
     def block(i_max: int, i_ssq: int) -> dict[str, float | None]:
@@ -102,9 +103,7 @@ def scores_from_accumulator(acc: np.ndarray, gains: tuple[float, float, float] |
 
 def scores(result, mask: np.ndarray) -> dict[str, Any]:
     """The scores of a :class:`~piezoscan.loop.LoopResult` over the samples ``mask`` selects."""
-    m = np.ascontiguousarray(mask, dtype=np.bool_)
-    if m.shape != result.x_d.shape:
-        raise ValueError(f"mask has shape {m.shape}, expected {result.x_d.shape}")
+    m = check_mask(mask, result.x_d.shape[0])
     acc = accumulate_record(result.x_d, result.x_m, result.x, result.y, result.saturated, m)
     rmrac = result.config is not None and result.config.controller == "rmrac"
     return scores_from_accumulator(acc, result.final_gains() if rmrac else None)

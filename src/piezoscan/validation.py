@@ -430,3 +430,11 @@ def check_memory(what: str, need_bytes: float, detail: str,
         raise ValueError(f"{what} needs about {format_bytes(need_bytes)} of memory ({detail}); "
                          f"allowed: {budget}")
     return need_bytes
+
+
+def check_mask(mask: object, n: int) -> np.ndarray:
+    """A scoring mask as a contiguous boolean array of ``n`` samples, or one-line ValueError."""
+    m = np.ascontiguousarray(mask, dtype=np.bool_)
+    if m.shape != (n,):
+        raise ValueError(f"mask has shape {m.shape}, expected ({n},)")
+    return m
