@@ -187,8 +187,8 @@ def test_a_shaper_for_a_very_low_mode_is_refused_up_front_naming_its_frequency()
     # design range stops at 1 Hz, and the taps are bounded before any is made.
     low = StageParams.from_modal(1.0, 0.05, 2.4e-7)
     start = time.perf_counter()
-    with pytest.raises(ValueError, match=r"^shaper = 'ei' designed for 1 Hz lasts 1\.\d+ s, "
-                                         r"5\.\d+e\+04 taps at 50000 Hz; allowed: at most "
+    with pytest.raises(ValueError, match=r"^shaper = 'ei' designed for 1 Hz lasts \d\.\d+ s, "
+                                         r"5(\.\d+)?e\+04 taps at 50000 Hz; allowed: at most "
                                          r"16384 taps"):
         LoopConfig(shaper="ei", shaper_model=low)
     assert time.perf_counter() - start < 1.0

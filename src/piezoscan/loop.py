@@ -88,12 +88,15 @@ class LoopConfig:
         Open-loop gain; ``None`` (default) is :func:`open_loop_gain`, the static inverse of the
         stage (reference-model DC gain / stage DC gain), so ``"open"`` tracks x_d statically.
         ``FeedforwardParams(1.0)`` applies the command r as a voltage.
-    shaper : {"none", "zv", "zvd", "zvdd", "ei"}
+    shaper : {"none", "zv", "zvd", "zvdd", "mzv", "ei", "2hump_ei", "3hump_ei"}
         Input shaper on the desired displacement (default ``"zvd"``, the paper's ZVDS). On the
         sample grid it may have at most ``MAX_SHAPER_TAPS`` (16384) taps: 0.33 s of delay at
         50 kHz, a shaper designed for a mode above a few Hz.
     shaper_model : StageParams or None
         Model the shaper is designed for; ``None`` means the true stage.
+    shaper_tolerance : float or None
+        Vibration tolerance of an EI-family shaper, in [0.01, 0.1]; ``None`` is its default
+        (5 %). Refused for the other shapers.
     shaper_method : {"split", "round"}
         How impulse times are put on the sample grid.
     linearize : bool
@@ -121,6 +124,7 @@ class LoopConfig:
     shaper: str = "zvd"
     shaper_model: StageParams | None = None
     shaper_method: str = "split"
+    shaper_tolerance: float | None = None
     linearize: bool = True
 
     def __post_init__(self) -> None:
@@ -177,10 +181,12 @@ def check_shaper_length(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
     they would need more than :data:`~piezoscan.validation.MAX_SHAPER_TAPS` taps (checked
     before any tap is made: a shaper for 0.001 Hz would last 1000 s)."""
     if config.shaper == "none":
+        if config.shaper_tolerance is not None:
+            raise ValueError("shaper_tolerance is set but shaper = 'none'")
         return np.ones(1), np.zeros(1)
     model = config.shaper_model or config.stage
     f = model.natural_frequency_hz
-    amps, times = design(config.shaper, f, model.zeta)
+    amps, times = design(config.shaper, f, model.zeta, config.shaper_tolerance)
     fs = config.sample_rate_hz
     taps = float(np.max(times)) * fs + 2.0
     if taps > MAX_SHAPER_TAPS:

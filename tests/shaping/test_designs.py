@@ -155,3 +155,12 @@ def test_convolve_cancels_both_modes_and_merges_equal_times():
     np.testing.assert_allclose(a, [0.25, 0.5, 0.25], rtol=1e-14)  # ZV * ZV = ZVD undamped
     with pytest.raises(ValueError, match="at least one"):
         convolve()
+
+
+def test_loop_config_takes_the_tolerance_of_an_ei_family_shaper():
+    from piezoscan.loop import LoopConfig
+
+    taps = LoopConfig(shaper="2hump_ei", shaper_tolerance=0.03).shaper_taps()
+    assert abs(taps.sum() - 1) < 1e-12
+    with pytest.raises(ValueError, match="takes no vibration_tolerance"):
+        LoopConfig(shaper="zvd", shaper_tolerance=0.03)

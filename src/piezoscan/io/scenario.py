@@ -308,6 +308,7 @@ def _loop_config(
         shaper=sh.get("type", "zvd"),
         shaper_model=_shaper_model(ctx, sh, stage),
         shaper_method=sh.get("method", "split"),
+        shaper_tolerance=sh.get("vibration_tolerance"),
         linearize=sec["observer"].get("linearize", True),
     )
     gain = ctl.get("open", {}).get("gain", "auto")

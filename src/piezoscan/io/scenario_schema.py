@@ -18,6 +18,7 @@ from ..control.registry import CONTROLLER_NAMES
 from ..loop import SHAPER_NAMES
 from ..references import REFERENCE_KINDS
 from ..shaping.digitizing import DIGITIZE_METHODS
+from ..shaping.insensitive import VIBRATION_TOLERANCE
 from ..units import NM_PER_M, PER_M, UM_PER_M
 from .formats import OUTPUT_FORMATS
 from .scenario_values import (
@@ -143,6 +144,7 @@ SCHEMA: dict[str, Any] = {
         "method": ChoiceSpec(DIGITIZE_METHODS),
         "design_frequency_hz": number_in(lim.NATURAL_FREQUENCY_HZ),
         "design_damping_ratio": _ZETA,
+        "vibration_tolerance": number_in(VIBRATION_TOLERANCE),
     },
     "controller": {
         "type": ChoiceSpec(CONTROLLER_NAMES),
