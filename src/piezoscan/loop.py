@@ -51,6 +51,7 @@ from .validation import (
     check_bool,
     check_choice,
     check_instance,
+    check_mask,
     check_positive,
 )
 
@@ -205,7 +206,7 @@ class PlantArrays(NamedTuple):
     p_act: np.ndarray
     """Actuator parameters (Bouc-Wen, eq. 9)."""
     s_act: np.ndarray
-    """Actuator state (h, z)."""
+    """Actuator state (h, the last applied voltage)."""
     Ad: np.ndarray
     """Stage eq. (41), ZOH state matrix (2 x 2)."""
     Bd: np.ndarray
@@ -314,17 +315,16 @@ def simulate(
     Returns
     -------
     LoopResult
-        The run's signals (views of one array, not copies). The same configuration (seed
-        included) gives the same result, bit for bit, whatever is recorded.
+        The run's signals: with ``record="all"`` in memory, views of one array (no copies);
+        a subset is copied out of each block; streamed signals are memory maps. The same
+        configuration (seed included) gives the same result, bit for bit, whatever is kept.
     """
     from .run_metrics import N_ACC, accumulate_into, scores_from_accumulator
 
     x_d = check_desired(x_d)
     f = None if disturbance is None else check_disturbance(disturbance, x_d)
     n = x_d.shape[0]
-    m = None if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
-    if m is not None and m.shape != x_d.shape:
-        raise ValueError(f"mask has shape {m.shape}, expected {x_d.shape}")
+    m = None if mask is None else check_mask(mask, n)
     names = record_names(record, SIGNAL_COLUMNS)
     rec = Recorder(n, names, SIGNAL_COLUMNS, stream_to)
     chain = ControllerChain(config)
