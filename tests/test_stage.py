@@ -333,3 +333,15 @@ def test_blocks_refuse_a_parameter_set_of_the_wrong_class():
     for block in (StageAxis, Amplifier, Sensor):
         with pytest.raises(TypeError, match=r"^params = 'x' is a str; allowed: a \w+Params"):
             block("x")
+
+
+def test_the_noise_stream_is_one_sequence_whatever_the_block_sizes():
+    from piezoscan.stage import SensorParams
+
+    p = SensorParams(noise_rms=3e-9, seed=11)
+    whole = p.noise(1000)
+    stream = p.noise_stream()
+    parts = [stream(1), stream(0), stream(499), np.array([stream.next()]), stream(499)]
+    np.testing.assert_array_equal(np.concatenate(parts), whole)
+    # and it is numpy's standard normal stream of the seed, scaled
+    np.testing.assert_array_equal(whole, np.random.default_rng(11).standard_normal(1000) * 3e-9)

@@ -165,7 +165,7 @@ def run_batch(
     PP = np.stack([p for p, _ in plants])
     PS = np.stack([s for _, s in plants])
     acc = np.zeros((len(configs), N_ACC))
-    rngs = [np.random.default_rng(c.sensor.seed) for c in configs]
+    streams = [c.sensor.noise_stream() for c in configs]
     n = x_d.shape[0]
     block = max(1, min(n, MAX_BLOCK_VALUES // len(configs)))
     no_force = np.zeros(block)
@@ -173,8 +173,8 @@ def run_batch(
         b = min(block, n - k0)
         fb = no_force[:b] if f is None else f[k0:k0 + b]
         noise = np.empty((len(configs), b))
-        for i, (rng, c) in enumerate(zip(rngs, configs, strict=True)):
-            noise[i] = rng.standard_normal(b) * c.sensor.noise_rms
+        for i, stream in enumerate(streams):
+            noise[i] = stream(b)
         batch_block(x_d, fb, m, k0, noise, P, S, PP, PS, acc)
     out = []
     for i, (chain, cfg) in enumerate(zip(chains, configs, strict=True)):

@@ -329,13 +329,13 @@ def simulate(
     rec = Recorder(n, names, SIGNAL_COLUMNS, stream_to)
     chain = ControllerChain(config)
     plant = plant_arrays(config)
-    rng = np.random.default_rng(config.sensor.seed)  # the stream of SensorParams.noise
+    noise_stream = config.sensor.noise_stream()
     acc = np.zeros(N_ACC)
     c = SIGNAL_COLUMNS
     no_force = np.zeros(min(n, BLOCK_SAMPLES))
     for k0 in range(0, n, BLOCK_SAMPLES):
         b = min(BLOCK_SAMPLES, n - k0)
-        noise = rng.standard_normal(b) * config.sensor.noise_rms
+        noise = noise_stream(b)
         out = rec.block(k0, b)
         fb = no_force[:b] if f is None else f[k0:k0 + b]
         run_kernel(x_d[k0:k0 + b], fb, noise, config.sample_time, chain.arrays, plant, out)

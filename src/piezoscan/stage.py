@@ -442,7 +442,33 @@ class SensorParams:
 
     def noise(self, n: int) -> np.ndarray:
         """The first ``n`` noise samples of this seed, m (what the sensor object draws in turn)."""
-        return np.random.default_rng(self.seed).standard_normal(n) * self.noise_rms
+        return self.noise_stream()(n)
+
+    def noise_stream(self) -> NoiseStream:
+        """The noise of this seed as a stream drawn in blocks (the same samples as ``noise``)."""
+        return NoiseStream(self.seed, self.noise_rms)
+
+
+class NoiseStream:
+    """A sensor's noise, drawn a block at a time: ``stream(n)`` gives the next ``n`` samples.
+
+    The one place the noise is made: Gaussian, ``noise_rms`` (m) times numpy's standard normal
+    stream of ``seed``. Drawn in blocks of any size, or one sample at a time, it is the same
+    sequence as one draw of the whole record, so a run gives the same bits whether it is
+    simulated at once, in blocks, as a batch or sample by sample.
+    """
+
+    def __init__(self, seed: int, noise_rms: float) -> None:
+        self._rng = np.random.default_rng(seed)
+        self.noise_rms = noise_rms
+
+    def __call__(self, n: int) -> np.ndarray:
+        """The next ``n`` samples, m."""
+        return self._rng.standard_normal(n) * self.noise_rms
+
+    def next(self) -> float:
+        """The next sample, m."""
+        return self._rng.standard_normal() * self.noise_rms
 
 
 @njit(cache=True, inline="always")
@@ -476,10 +502,9 @@ class Sensor:
 
     def reset(self, x: float = 0.0) -> None:
         """Restart the noise sequence from the seed, and rest the filter and delay at ``x`` (m)."""
-        self._rng = np.random.default_rng(self.params.seed)
+        self._noise = self.params.noise_stream()
         self.state[:] = (x, x)
 
     def step(self, x: float) -> float:
         """Reading (m) of true position ``x`` (m)."""
-        noise = self._rng.standard_normal() * self.params.noise_rms
-        return sensor_step(self._p, self.state, float(x), noise)
+        return sensor_step(self._p, self.state, float(x), self._noise.next())

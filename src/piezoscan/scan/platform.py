@@ -190,11 +190,8 @@ class _AxisState:
     def __init__(self, config: LoopConfig) -> None:
         self.config = config
         self.arrays = AxisArrays(ControllerChain(config).arrays, plant_arrays(config))
-        self.rng = np.random.default_rng(config.sensor.seed)
-
-    def noise(self, n: int) -> np.ndarray:
-        """The next ``n`` noise samples (the same stream as ``SensorParams.noise``), m."""
-        return self.rng.standard_normal(n) * self.config.sensor.noise_rms
+        self.noise = config.sensor.noise_stream()
+        """The axis's sensor noise, carried from block to block."""
 
 
 class TwoAxisRunner:
