@@ -1,7 +1,7 @@
 """The ``piezoscan`` command line: thin, every command calls the library.
 
 Each command lives in a module of its own (:mod:`.reproduce`, :mod:`.simulate`, :mod:`.excite`,
-:mod:`.identify`, :mod:`.scan`, :mod:`.sweep`, :mod:`.export_c`, :mod:`.sil`) with
+:mod:`.identify`, :mod:`.scan`, :mod:`.sweep`, :mod:`.export_c`, :mod:`.sil`, :mod:`.shaper`) with
 ``add_arguments(parser)`` and ``run(args)``; this module only wires them and turns bad input
 into a one-line error with exit status 2.
 
@@ -31,6 +31,7 @@ COMMANDS = {
                  "write the scenario's controller as C99 for a real-time target"),
     "sil": ("piezoscan.cli.sil",
             "run the exported C controller against the simulated plant, compare with Python"),
+    "shaper": ("piezoscan.cli.shaper", "recommend an input shaper from a model file or an FRF"),
 }
 """Command name -> (module, one-line help)."""
 

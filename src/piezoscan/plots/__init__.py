@@ -6,7 +6,8 @@
 - :mod:`~piezoscan.plots.scan`: a raster scan (``piezoscan scan``);
 - :mod:`~piezoscan.plots.identify`: data against fit (``piezoscan identify``);
 - :mod:`~piezoscan.plots.sweep`: a sweep's heat map, quantiles, draws and histogram, and
-  Table I over noise seeds (``piezoscan sweep``, ``reproduce --seeds``).
+  Table I over noise seeds (``piezoscan sweep``, ``reproduce --seeds``);
+- :mod:`~piezoscan.plots.shaper`: the robustness of each shaper (``piezoscan shaper``).
 
 Every figure function takes results and returns a :class:`matplotlib.figure.Figure` built
 outside pyplot, so no backend is ever switched; :func:`save` and :func:`save_figures` write them.
@@ -34,5 +35,6 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "stage_fit_figure": ".identify",
     "sweep_figures": ".sweep",
     "table1_seeds": ".sweep",
+    "shaper_robustness_figure": ".shaper",
 })
 __all__ = __dir__()

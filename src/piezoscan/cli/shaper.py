@@ -1,0 +1,113 @@
+"""``piezoscan shaper``: recommend an input shaper for a stage from a model file or an FRF.
+
+For each shaper of the registry: the worst-case residual vibration over a frequency band and a
+set of damping ratios, the delay it adds and the loop's tracking error on a test triangle; a
+ranked table, the recommendation with its reasons, and with ``--out`` a robustness figure
+(``shaper_robustness.png``) and a ``[shaper]`` table to paste into a scenario
+(``shaper.toml``). The rule is :mod:`piezoscan.shaping.recommend`'s.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the command's options on ``parser``."""
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--model", metavar="MODEL.toml", help="model file with the stage")
+    src.add_argument("--frf", metavar="DATA",
+                     help="chirp/multisine record (CSV or NPZ: t, u, x); the stage is fitted "
+                          "first, as identify --kind frf does")
+    parser.add_argument("--out", metavar="DIR",
+                        help="existing folder for shaper_robustness.png and shaper.toml")
+    parser.add_argument("--rate", type=float, default=50e3, metavar="HZ",
+                        help="control rate the shaper is digitised at, Hz (default 50000)")
+    parser.add_argument("--damping-ratios", metavar="Z1,Z2,...",
+                        help="damping ratios of the worst case (default: half, once and twice "
+                             "the mode's)")
+    parser.add_argument("--frequency-uncertainty", type=float, default=0.1, metavar="U",
+                        help="relative uncertainty of the mode's frequency: the worst case is "
+                             "over f0 (1 -+ U) (default 0.1, ±10 %%)")
+    parser.add_argument("--threshold", type=float, default=0.05, metavar="V",
+                        help="worst-case residual vibration a shaper must stay within "
+                             "(default 0.05)")
+    parser.add_argument("--vibration-tolerance", type=float, metavar="V",
+                        help="tolerance of the EI-family designs (default 0.05)")
+
+
+def _ratios(text: str | None) -> tuple[float, ...] | None:
+    """The ``--damping-ratios`` list, or None for the default."""
+    if text is None:
+        return None
+    try:
+        return tuple(float(p) for p in text.split(",") if p.strip())
+    except ValueError:
+        raise ValueError(f"--damping-ratios {text!r} must be numbers separated by commas"
+                         ) from None
+
+
+def _stage(args: argparse.Namespace, lines: list[str]):
+    """The actuator (or None) and the stage: from the model file or fitted to the FRF."""
+    if args.model:
+        from ..io.model_file import load_model
+
+        actuator, stage, _ = load_model(args.model)
+        lines.append(f"stage from {args.model}: fn = {stage.natural_frequency_hz:.2f} Hz, "
+                     f"zeta = {stage.zeta:.4f}")
+        return actuator, stage
+    from ..identify.data import read_record, validate
+    from ..identify.frf import period_samples
+    from ..identify.stage_fit import fit_frf
+
+    data = Path(args.frf)
+    if not data.is_file():
+        raise FileNotFoundError(f"data file {str(data)!r} does not exist")
+    rec = read_record(data, None, None)
+    validate(rec)
+    fit = fit_frf(rec, period=period_samples(rec.u))
+    lines.append(f"stage fitted to the FRF of {data} ({rec.n} samples): "
+                 f"fn = {fit.natural_frequency_hz:.2f} Hz, zeta = {fit.zeta:.4f}, "
+                 f"delay {fit.delay / rec.sample_time:.3g} samples")
+    lines += [f"  warning: {w}" for w in fit.warnings]
+    return None, fit.params
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the options, get the stage, rank the shapers, print and write the results.
+
+    ``args`` are the parsed options; returns the exit status.
+    """
+    from ..shaping.recommend import recommend
+    from .scan import emit
+
+    out = Path(args.out) if args.out else None
+    if out is not None and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is not an existing folder")
+    lines: list[str] = []
+    actuator, stage = _stage(args, lines)
+    rec = recommend(stage, args.rate, damping_ratios=_ratios(args.damping_ratios),
+                    frequency_uncertainty=args.frequency_uncertainty,
+                    threshold=args.threshold, vibration_tolerance=args.vibration_tolerance,
+                    actuator=actuator)
+    zetas = ", ".join(f"{z:.4g}" for z in rec.damping_ratios)
+    lines += [f"worst case over f0 ±{100 * rec.frequency_uncertainty:g} % "
+              f"({rec.band_hz[0]:.1f} to {rec.band_hz[1]:.1f} Hz) and damping {zetas}; "
+              f"threshold {100 * rec.threshold:g} %; shapers digitised at "
+              f"{rec.sample_rate_hz:g} Hz",
+              "rank: shapers within the threshold by mean delay (ties by RMS error), then the "
+              "others by worst-case vibration", rec.table()]
+    lines += [f"skipped {name}: {why}" for name, why in rec.skipped]
+    lines.append(f"recommended: {rec.best.name}")
+    lines += [f"  - {r}" for r in rec.reasons]
+    lines += ["scenario snippet:", rec.snippet().rstrip()]
+    if out is not None:
+        from .. import plots
+
+        png = plots.save(plots.shaper_robustness_figure(rec), out / "shaper_robustness.png")
+        toml = out / "shaper.toml"
+        toml.write_text(rec.snippet())
+        lines += [f"wrote {png}", f"wrote {toml}"]
+    emit(lines)
+    return 0
