@@ -28,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run every experiment, print Table I, write the figures and the JSON report."""
     from .. import paper, paper_seeds, plots
+    from ..io.output_dir import make_output_dir
 
     setup = paper.PaperSetup()
     if args.model:
@@ -35,10 +36,7 @@ def run(args: argparse.Namespace) -> int:
 
         actuator, stage, _ = load_model(Path(args.model))
         setup = paper.PaperSetup(actuator=actuator, stage=stage)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_output_dir(args.out, ValueError, label=f"--out {args.out}")
     json_path = Path(args.json) if args.json else out / "reproduce.json"
     if json_path.is_dir():
         raise ValueError(f"--json {json_path} is a folder; give a file name")

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -137,15 +136,9 @@ def _sample(args: argparse.Namespace):
 
 def _check_out(out: Path) -> None:
     """Refuse an output folder that cannot be made, before any work."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
-    parent = out
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ValueError(f"--out {str(out)!r}: {str(parent)!r} is not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise PermissionError(f"--out {str(out)!r}: cannot write into {str(parent)!r}")
+    from ..io.output_dir import check_output_dir
+
+    check_output_dir(out, ValueError, label=f"--out {str(out)!r}")
 
 
 def _check_options(args: argparse.Namespace) -> None:

@@ -102,19 +102,15 @@ def _output_dir(args: argparse.Namespace, scenario: Scenario) -> Path:
 
 def _check_out(out: Path) -> None:
     """``UsageError`` unless ``out`` is a folder or can be made one (checked before the run)."""
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"output folder {out} exists and is not a folder")
-    parent = next((p for p in out.parents if p.exists()), None)
-    if not out.exists() and parent is not None and not parent.is_dir():
-        raise UsageError(f"cannot create the output folder {out}: {parent} is not a folder")
+    from ..io.output_dir import check_output_dir
+
+    check_output_dir(out, UsageError)
 
 
 def _make_dir(out: Path) -> None:
-    _check_out(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"cannot create the output folder {out}: {exc.strerror or exc}") from None
+    from ..io.output_dir import make_output_dir
+
+    make_output_dir(out, UsageError)
 
 
 def _fmt(v: float | None, spec: str) -> str:

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..chain import ControllerChain
 from ..control.registry import CONTROLLER_NAMES
+from ..io.output_dir import make_output_dir
 from ..loop import LoopConfig
 from . import c_runner, c_selftest
 from .c_controller import CONTROLLER_FUNCTIONS, HEADER_NAME, SOURCE_NAME, generate_controller
@@ -71,10 +72,8 @@ def _check(config: LoopConfig, precision: str) -> None:
 
 
 def _write(out: Path, files: dict[str, str]) -> list[Path]:
-    if out.exists() and not out.is_dir():
-        raise ExportError(f"output folder {out} exists and is not a folder")
+    make_output_dir(out, ExportError)
     try:
-        out.mkdir(parents=True, exist_ok=True)
         paths = []
         for name, text in files.items():
             path = out / name

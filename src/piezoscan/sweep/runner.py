@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.output_dir import make_output_dir
 from ..run_metrics import METRIC_COLUMNS, flatten
 from . import store
 from .executors import make_executor
@@ -149,13 +150,7 @@ class SweepResult:
 
 
 def _make_out(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise store.SweepError(f"output folder {out} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise store.SweepError(f"cannot create the output folder {out}: "
-                               f"{exc.strerror or exc}") from None
+    make_output_dir(out, store.SweepError)
 
 
 def _tasks(plan: Plan, chunk_runs: int, todo: list[int], threads: int | None) -> list[ChunkTask]:
