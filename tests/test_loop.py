@@ -17,7 +17,6 @@ from piezoscan.loop import (
     SIGNALS,
     LoopConfig,
     open_loop_gain,
-    shaper_for,
     simulate,
 )
 from piezoscan.object_loop import ObjectLoop
@@ -44,9 +43,8 @@ def test_simulate_equals_block_objects_stepped_in_python(case):
         assert not res.phi0.any() and not res.e_hat.any()
 
 
-def test_shaper_for_is_the_config_shaper():
+def test_the_config_shaper_keeps_the_static_gain():
     cfg = LoopConfig()
-    np.testing.assert_array_equal(shaper_for(cfg).taps, cfg.shaper_taps())
     assert math.isclose(float(np.sum(cfg.shaper_taps())), 1.0, rel_tol=1e-12)
     np.testing.assert_array_equal(LoopConfig(shaper="none").shaper_taps(), [1.0])
 

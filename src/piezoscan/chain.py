@@ -59,9 +59,10 @@ N_HEADER = H_STATE_OFFSETS + len(STATE_BLOCKS) + 1
 B_ADM, B_BDM, B_POBS, B_AMP, B_CP, B_TAPS = range(len(PARAM_BLOCKS))
 B_REF, B_OBS, B_CS, B_BUF = range(len(STATE_BLOCKS))
 
-Z_R, Z_XM, Z_U, Z_UA, Z_SAT = range(5)
-"""Outputs of the last sample at the start of ``state``."""
-N_OUTPUTS = 5
+OUTPUTS = ("r", "x_m", "u", "u_a", "saturated")
+"""The outputs of the last sample, at the start of ``state``."""
+Z_R, Z_XM, Z_U, Z_UA, Z_SAT = range(len(OUTPUTS))
+N_OUTPUTS = len(OUTPUTS)
 
 
 class ControllerArrays(NamedTuple):

@@ -37,7 +37,7 @@ from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
 from .hysteresis import BoucWenParams, actuator_drive
 from .recording import BLOCK_SAMPLES, Recorder, record_names
 from .results import SIGNAL_UNITS, SIGNALS, LoopResult
-from .shaping import DIGITIZE_METHODS, SHAPERS, InputShaper, design, digitize
+from .shaping import DIGITIZE_METHODS, SHAPERS, design, digitize
 from .stage import (
     AmplifierParams,
     SensorParams,
@@ -403,11 +403,6 @@ def result_from_output(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> 
     return LoopResult(t=t, x_d=np.asarray(x_d, dtype=float), config=config, **cols)
 
 
-def shaper_for(config: LoopConfig) -> InputShaper:
-    """The configuration's shaper as a block object."""
-    return InputShaper(config.shaper_taps())
-
-
 def open_loop_gain(config: LoopConfig) -> float:
     """Feedforward gain that makes the open loop track x_d statically: r_scale / stage DC gain."""
     return check_positive("r_scale", config.rmrac.r_scale) / config.stage.dc_gain
@@ -433,5 +428,4 @@ __all__ = [
     "N_OUT",
     "run_kernel",
     "open_loop_gain",
-    "shaper_for",
 ]

@@ -85,7 +85,8 @@ def test_model_file_replaces_the_stage_and_actuator_in_the_constants(tmp_path, c
     [
         (["missing.toml", "--out", "x"], "scenario file missing.toml not found"),
         (["{bad}", "--out", "x"], "unknown key run.duraton_s"),
-        (["{good}", "--out", "/proc/piezoscan_x"], "cannot create the output folder /proc/piezoscan_x"),
+        (["{good}", "--out", "/proc/piezoscan_x"],
+         "cannot create the output folder /proc/piezoscan_x"),
         (["{good}", "--out", "{file}"], "exists and is not a folder"),
     ],
 )
