@@ -64,10 +64,12 @@ def test_shaper_from_an_frf_record_fits_the_stage_first(tmp_path, capsys):
     ["--frequency-uncertainty", "2"],
     ["--damping-ratios", "0.02,abc"],
     ["--damping-ratios", "1.5"],
-    ["--out", "/nonexistent/folder"],
+    ["--out", "{file}/folder"],
     ["--threshold", "0"],
 ])
-def test_bad_input_is_one_line_and_exit_2(model, extra, capsys):
+def test_bad_input_is_one_line_and_exit_2(model, extra, capsys, tmp_path):
+    (tmp_path / "a_file").write_text("")
+    extra = [e.format(file=tmp_path / "a_file") for e in extra]
     rc = cli.main(["shaper", "--model", str(model), *extra])
     err = capsys.readouterr().err
     assert rc == 2

@@ -79,12 +79,13 @@ def run(args: argparse.Namespace) -> int:
 
     ``args`` are the parsed options; returns the exit status.
     """
+    from ..io.output_dir import check_output_dir, make_output_dir
     from ..shaping.recommend import recommend
     from .scan import emit
 
     out = Path(args.out) if args.out else None
-    if out is not None and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} is not an existing folder")
+    if out is not None:
+        check_output_dir(out, ValueError, label=f"--out {str(out)!r}")
     lines: list[str] = []
     actuator, stage = _stage(args, lines)
     rec = recommend(stage, args.rate, damping_ratios=_ratios(args.damping_ratios),
@@ -103,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     lines += [f"  - {r}" for r in rec.reasons]
     lines += ["scenario snippet:", rec.snippet().rstrip()]
     if out is not None:
+        make_output_dir(out, ValueError, label=f"--out {str(out)!r}")
         from .. import plots
 
         png = plots.save(plots.shaper_robustness_figure(rec), out / "shaper_robustness.png")
