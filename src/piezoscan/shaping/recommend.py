@@ -311,6 +311,30 @@ def _reasons(ranked: list[Candidate], threshold: float, u: float, fs: float) -> 
     return out
 
 
+def _candidates(names, base, zetas, band, vibration_tolerance, threshold, x_d, mask):
+    """(evaluated candidates, skipped (name, reason)) of the shapers ``names`` on ``base``."""
+    from dataclasses import replace
+
+    stage, fs = base.stage, base.sample_rate_hz
+    cands, skipped = [], []
+    for name in names:
+        if name not in SHAPERS:
+            raise ValueError(f"candidate {name!r} is not a known shaper; allowed: "
+                             f"{', '.join(SHAPERS)}")
+        spec = SHAPERS[name]
+        if not spec.damping.contains(stage.zeta):
+            skipped.append((name, f"defined for damping in {spec.damping.text()}, the mode has "
+                                  f"{stage.zeta:.4g}"))
+            continue
+        c = _evaluate(name, stage, fs, zetas, band, vibration_tolerance)
+        c.meets = c.worst_vibration <= threshold
+        cfg = replace(base, shaper=name,
+                      shaper_tolerance=c.vibration_tolerance if spec.tolerance else None)
+        c.mace_um, c.rms_error_um = _track(cfg, x_d, mask).values()
+        cands.append(c)
+    return cands, skipped
+
+
 def recommend(
     stage: StageParams,
     sample_rate_hz: float = 50e3,
@@ -372,22 +396,8 @@ def recommend(
     if actuator is not None:
         base = replace(base, actuator=actuator)
     x_d, mask = trial_trajectory(fs)
-    cands, skipped = [], []
-    for name in names:
-        if name not in SHAPERS:
-            raise ValueError(f"candidate {name!r} is not a known shaper; allowed: "
-                             f"{', '.join(SHAPERS)}")
-        spec = SHAPERS[name]
-        if not spec.damping.contains(stage.zeta):
-            skipped.append((name, f"defined for damping in {spec.damping.text()}, the mode has "
-                                  f"{stage.zeta:.4g}"))
-            continue
-        c = _evaluate(name, stage, fs, zetas, band, vibration_tolerance)
-        c.meets = c.worst_vibration <= threshold
-        cfg = replace(base, shaper=name,
-                      shaper_tolerance=c.vibration_tolerance if spec.tolerance else None)
-        c.mace_um, c.rms_error_um = _track(cfg, x_d, mask).values()
-        cands.append(c)
+    cands, skipped = _candidates(names, base, zetas, band, vibration_tolerance, threshold,
+                                 x_d, mask)
     if not cands:
         raise ValueError("no shaper is defined for this mode's damping "
                          f"({stage.zeta:.4g})")
