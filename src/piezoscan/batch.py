@@ -24,25 +24,12 @@ from numba import prange
 
 from ._jit import njit
 from .chain import (
-    B_ADM,
-    B_AMP,
-    B_BDM,
-    B_BUF,
-    B_CP,
     B_CS,
-    B_OBS,
-    B_POBS,
-    B_REF,
-    B_TAPS,
     H_DT,
-    H_LIN_ON,
-    H_MODE,
-    H_R_SCALE,
     H_STATE_OFFSETS,
     ControllerChain,
     chain_step,
-    param_block,
-    state_block,
+    unpack_chain,
 )
 from .control.rmrac import S_PHI0, S_PHI2
 from .hysteresis import N_PARAMS as N_BW
@@ -83,17 +70,9 @@ def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
     """Advance one run (packed chain ``p``, ``s``; packed plant ``pp``, ``ps``; accumulator
     ``a``) by ``noise.shape[0]`` samples from sample ``k0``; states in place. ``x_d`` and
     ``mask`` are the whole record's, ``f`` and ``noise`` the block's."""
-    taps = param_block(p, B_TAPS)
-    buf = state_block(p, s, B_BUF)
-    Adm = param_block(p, B_ADM).reshape((2, 2))
-    Bdm = param_block(p, B_BDM).reshape((2, 2))
-    s_ref = state_block(p, s, B_REF)
-    cp = param_block(p, B_CP)
-    cs = state_block(p, s, B_CS)
-    p_obs = param_block(p, B_POBS)
-    s_obs = state_block(p, s, B_OBS)
-    amp_p = param_block(p, B_AMP)
-    r_scale, mode, lin_on, dt = p[H_R_SCALE], int(p[H_MODE]), p[H_LIN_ON] != 0.0, p[H_DT]
+    taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p = (
+        unpack_chain(p, s))
+    dt = p[H_DT]
     p_act = pp[PP_ACT:PP_AD]
     Ad = pp[PP_AD:PP_BD].reshape((2, 2))
     Bd = pp[PP_BD:PP_SENS].reshape((2, 2))

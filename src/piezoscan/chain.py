@@ -139,6 +139,19 @@ def state_block(params, state, i):
     return state[int(params[o]):int(params[o + 1])]
 
 
+@njit(cache=True, inline="always")
+def unpack_chain(params, state):
+    """The fields of :class:`ControllerArrays` (in its order) as views of a packed chain."""
+    return (
+        param_block(params, B_TAPS), state_block(params, state, B_BUF), params[H_R_SCALE],
+        param_block(params, B_ADM).reshape((2, 2)), param_block(params, B_BDM).reshape((2, 2)),
+        state_block(params, state, B_REF), int(params[H_MODE]), param_block(params, B_CP),
+        state_block(params, state, B_CS), params[H_LIN_ON] != 0.0,
+        param_block(params, B_POBS), state_block(params, state, B_OBS),
+        param_block(params, B_AMP),
+    )
+
+
 @njit(cache=True)
 def memory_chain_step(memory, x_d, y):
     """:func:`packed_chain_step` on one vector holding ``params`` then ``state``.
@@ -155,13 +168,11 @@ def packed_chain_step(params, state, x_d, y):
 
     The other outputs of the sample (r, x_m, u, saturated) are left in ``state[Z_*]``.
     """
+    taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p = (
+        unpack_chain(params, state))
     r, xm, u, u_a, sat = chain_step(
-        param_block(params, B_TAPS), state_block(params, state, B_BUF), params[H_R_SCALE],
-        param_block(params, B_ADM).reshape((2, 2)), param_block(params, B_BDM).reshape((2, 2)),
-        state_block(params, state, B_REF), int(params[H_MODE]), param_block(params, B_CP),
-        state_block(params, state, B_CS), params[H_LIN_ON] != 0.0,
-        param_block(params, B_POBS), state_block(params, state, B_OBS),
-        param_block(params, B_AMP), x_d, y, params[H_DT],
+        taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p, x_d, y,
+        params[H_DT],
     )
     state[Z_R] = r
     state[Z_XM] = xm
@@ -268,6 +279,7 @@ __all__ = [
     "chain_step",
     "packed_chain_step",
     "memory_chain_step",
+    "unpack_chain",
     "PARAM_BLOCKS",
     "STATE_BLOCKS",
 ]
