@@ -1,5 +1,6 @@
-"""Loop configurations the loop, chain and export tests share: one per controller and its
-variants (saturating, mismatched observer, rate-form asymmetry, no shaper, no linearizer)."""
+"""Cases the tests share: loop configurations, one per controller and its variants
+(saturating, mismatched observer, rate-form asymmetry, no shaper, no linearizer), and the
+smallest scenario file."""
 
 from __future__ import annotations
 
@@ -51,3 +52,15 @@ CASES = {
         shaper="zv",
     ),
 }
+
+
+MINIMAL_SCENARIO = """
+[run]
+duration_s = 0.01
+[reference]
+kind = "sine"
+frequency_hz = 50.0
+low_um = 1.0
+high_um = 5.0
+"""
+"""The smallest valid scenario: 10 ms of a 50 Hz sine from 1 to 5 um, every other key default."""

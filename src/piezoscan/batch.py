@@ -24,14 +24,11 @@ from numba import prange
 
 from ._jit import njit
 from .chain import (
-    B_CS,
     H_DT,
-    H_STATE_OFFSETS,
     ControllerChain,
     chain_step,
     unpack_chain,
 )
-from .control.rmrac import S_PHI0, S_PHI2
 from .hysteresis import N_PARAMS as N_BW
 from .loop import LoopConfig, check_desired, check_disturbance, plant_arrays, plant_step
 from .run_metrics import N_ACC, accumulate, scores_from_accumulator
@@ -157,10 +154,8 @@ def run_batch(
         batch_block(x_d, fb, m, k0, noise, P, S, PP, PS, acc)
     out = []
     for i, (chain, cfg) in enumerate(zip(chains, configs, strict=True)):
-        gains = None
-        if cfg.controller == "rmrac":
-            cs = S[i, int(chain.params[H_STATE_OFFSETS + B_CS]):]
-            gains = tuple(float(g) for g in cs[S_PHI0:S_PHI2 + 1])
+        chain.state[:] = S[i, : chain.state.shape[0]]  # the run's end state, into its chain
+        gains = tuple(chain.controller.gains) if cfg.controller == "rmrac" else None
         out.append(scores_from_accumulator(acc[i], gains))
     return out
 

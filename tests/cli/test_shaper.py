@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from loop_cases import MINIMAL_SCENARIO as MINIMAL
 
 from piezoscan import cli
 from piezoscan.hysteresis import BoucWenParams
@@ -12,16 +13,6 @@ from piezoscan.identify.simulated import rig_record
 from piezoscan.io.model_file import save_model
 from piezoscan.io.scenario import loads_scenario
 from piezoscan.stage import StageParams
-
-MINIMAL = """
-[run]
-duration_s = 0.01
-[reference]
-kind = "sine"
-frequency_hz = 50.0
-low_um = 1.0
-high_um = 5.0
-"""
 
 
 @pytest.fixture()

@@ -13,6 +13,7 @@ import tomllib
 
 import numpy as np
 import pytest
+from loop_cases import MINIMAL_SCENARIO as MINIMAL
 
 from piezoscan import references as ref
 from piezoscan import validation as lim
@@ -29,16 +30,6 @@ from piezoscan.io.scenario import (
 from piezoscan.io.scenario_schema import schema_of
 from piezoscan.loop import LoopConfig
 from piezoscan.stage import AmplifierParams, SensorParams, StageParams
-
-MINIMAL = """
-[run]
-duration_s = 0.01
-[reference]
-kind = "sine"
-frequency_hz = 50.0
-low_um = 1.0
-high_um = 5.0
-"""
 
 
 def test_example_scenario_loads_and_its_desired_path_is_the_documented_triangle():

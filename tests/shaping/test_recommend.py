@@ -4,21 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from loop_cases import MINIMAL_SCENARIO as MINIMAL
 
 from piezoscan.io.scenario import loads_scenario
 from piezoscan.shaping import SHAPERS
 from piezoscan.shaping.recommend import recommend
 from piezoscan.stage import StageParams
-
-MINIMAL = """
-[run]
-duration_s = 0.01
-[reference]
-kind = "sine"
-frequency_hz = 50.0
-low_um = 1.0
-high_um = 5.0
-"""
 
 
 @pytest.fixture(scope="module", params=[0.0, 0.1, 0.3])

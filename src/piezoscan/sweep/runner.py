@@ -58,7 +58,6 @@ class ChunkResult:
     index: int
     start: int
     metrics: np.ndarray
-    seconds: float
 
 
 def _group_key(fs: float, x_d: np.ndarray, mask: np.ndarray) -> tuple[float, int, str]:
@@ -99,7 +98,6 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
 
     from ..batch import run_batch
 
-    t0 = time.perf_counter()
     out = np.empty((task.stop - task.start, len(METRIC_COLUMNS)))
     batches = _batches(task.plan, task.start, task.stop)
     with _KERNEL_LOCK:
@@ -113,7 +111,7 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
                     out[pos] = [flat[k] for k in METRIC_COLUMNS]
         finally:
             numba.set_num_threads(before)
-    return ChunkResult(task.index, task.start, out, time.perf_counter() - t0)
+    return ChunkResult(task.index, task.start, out)
 
 
 def chunk_runs_for(spec: SweepSpec) -> int:
