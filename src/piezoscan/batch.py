@@ -31,7 +31,7 @@ from .chain import (
 )
 from .hysteresis import N_PARAMS as N_BW
 from .loop import LoopConfig, check_desired, check_disturbance, plant_arrays, plant_step
-from .run_metrics import N_ACC, accumulate, scores_from_accumulator
+from .run_metrics import N_ACC, accumulate, reported_gains, scores_from_accumulator
 from .stage import sensor_step
 from .validation import check_mask
 
@@ -155,8 +155,8 @@ def run_batch(
     out = []
     for i, (chain, cfg) in enumerate(zip(chains, configs, strict=True)):
         chain.state[:] = S[i, : chain.state.shape[0]]  # the run's end state, into its chain
-        gains = tuple(chain.controller.gains) if cfg.controller == "rmrac" else None
-        out.append(scores_from_accumulator(acc[i], gains))
+        out.append(scores_from_accumulator(
+            acc[i], reported_gains(cfg.controller, chain.controller.gains)))
     return out
 
 

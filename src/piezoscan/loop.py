@@ -319,7 +319,7 @@ def simulate(
         a subset is copied out of each block; streamed signals are memory maps. The same
         configuration (seed included) gives the same result, bit for bit, whatever is kept.
     """
-    from .run_metrics import N_ACC, accumulate_into, scores_from_accumulator
+    from .run_metrics import N_ACC, accumulate_into, reported_gains, scores_from_accumulator
 
     x_d = check_desired(x_d)
     f = None if disturbance is None else check_disturbance(disturbance, x_d)
@@ -352,8 +352,7 @@ def simulate(
         **{name: signals.get(name, empty) for name in SIGNAL_COLUMNS}, gains=gains,
     )
     if m is not None:
-        result.scores = scores_from_accumulator(
-            acc, gains if config.controller == "rmrac" else None)
+        result.scores = scores_from_accumulator(acc, reported_gains(config.controller, gains))
     return result
 
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ._jit import njit
+from .control.registry import ADAPTIVE
 from .metrics import add_square, mrce
 from .units import UM_PER_M
 from .validation import check_mask
@@ -101,12 +102,17 @@ def scores_from_accumulator(acc: np.ndarray, gains: tuple[float, float, float] |
     }
 
 
+def reported_gains(controller: str, gains) -> tuple[float, float, float] | None:
+    """The final gains to report for ``controller``: ``gains`` if it adapts, else None."""
+    return tuple(float(g) for g in gains) if controller in ADAPTIVE else None
+
+
 def scores(result, mask: np.ndarray) -> dict[str, Any]:
     """The scores of a :class:`~piezoscan.loop.LoopResult` over the samples ``mask`` selects."""
     m = check_mask(mask, result.x_d.shape[0])
     acc = accumulate_record(result.x_d, result.x_m, result.x, result.y, result.saturated, m)
-    rmrac = result.config is not None and result.config.controller == "rmrac"
-    return scores_from_accumulator(acc, result.final_gains() if rmrac else None)
+    adapts = result.config is not None and result.config.controller in ADAPTIVE
+    return scores_from_accumulator(acc, result.final_gains() if adapts else None)
 
 
 def flatten(scores_: dict[str, Any]) -> dict[str, float]:
@@ -122,4 +128,4 @@ def flatten(scores_: dict[str, Any]) -> dict[str, float]:
 
 
 __all__ = ["METRIC_COLUMNS", "N_ACC", "accumulate", "accumulate_into", "accumulate_record",
-           "flatten", "scores", "scores_from_accumulator"]
+           "flatten", "reported_gains", "scores", "scores_from_accumulator"]

@@ -11,3 +11,5 @@ MODES = {"open": OPEN, "pid": PID_MODE, "rmrac": RMRAC_MODE}
 """Controller name -> code in the compiled loop."""
 CONTROLLER_NAMES = tuple(MODES)
 """Names of the controllers: ``("open", "pid", "rmrac")``."""
+ADAPTIVE = ("rmrac",)
+"""Controllers whose gains adapt (their final gains are reported and plotted)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..control.registry import ADAPTIVE
 from ..loop import LoopResult
 from ..units import UM_PER_M
 from .style import axis_label, decorate, figure
@@ -174,6 +175,6 @@ def scenario_figures(
         "error": error_figure(result, scored, named("tracking error")),
         "voltage": voltage_figure(result, named("control voltage")),
     }
-    if result.config is not None and result.config.controller == "rmrac":
+    if result.config is not None and result.config.controller in ADAPTIVE:
         figs["gains"] = gains_figure(result, named("RMRAC adaptive gains"))
     return figs
