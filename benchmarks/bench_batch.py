@@ -26,7 +26,7 @@ from piezoscan.batch import run_batch
 from piezoscan.loop import LoopConfig, simulate
 from piezoscan.references import sine, time_vector
 from piezoscan.run_metrics import scores
-from piezoscan.stage import SensorParams
+from piezoscan.sensor import SensorParams
 
 TARGET_RATIO = 3.0
 TARGET_1000_RUNS_S = 10.0

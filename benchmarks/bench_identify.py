@@ -18,7 +18,8 @@ from piezoscan.hysteresis import BoucWenParams
 from piezoscan.identify import fit_frf, fit_hysteresis, fit_step, generate, hysteresis_record
 from piezoscan.identify.data import Record
 from piezoscan.identify.hysteresis_fit import PARAM_NAMES
-from piezoscan.stage import SensorParams, StageAxis, StageParams
+from piezoscan.sensor import SensorParams
+from piezoscan.stage import StageAxis, StageParams
 
 FS = 50e3
 

@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from piezoscan.amplifier import AmplifierParams
 from piezoscan.control import PAPER_GAINS, FeedforwardParams, RMRACParams
 from piezoscan.hysteresis import BoucWenParams
 from piezoscan.loop import LoopConfig, open_loop_gain
 from piezoscan.references import sine, square, time_vector
-from piezoscan.stage import AmplifierParams, SensorParams
+from piezoscan.sensor import SensorParams
 
 FS = 50e3
 N = 1500  # 30 ms

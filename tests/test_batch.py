@@ -10,11 +10,11 @@ import pytest
 from loop_cases import CASES
 
 from piezoscan import batch
+from piezoscan.amplifier import AmplifierParams
 from piezoscan.batch import run_batch
 from piezoscan.loop import LoopConfig, simulate
 from piezoscan.references import sine, square, time_vector
 from piezoscan.run_metrics import scores
-from piezoscan.stage import AmplifierParams
 
 FS = 50e3
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from piezoscan.loop import simulate
-from piezoscan.stage import SensorParams
+from piezoscan.sensor import SensorParams
 
 
 @pytest.fixture(scope="module")

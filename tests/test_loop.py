@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from loop_cases import CASES, FS, N, _x_d  # noqa: E402
 
+from piezoscan.amplifier import AmplifierParams
 from piezoscan.loop import (
     SIGNALS,
     LoopConfig,
@@ -21,7 +22,8 @@ from piezoscan.loop import (
 )
 from piezoscan.object_loop import ObjectLoop
 from piezoscan.references import time_vector
-from piezoscan.stage import AmplifierParams, SensorParams, StageAxis, StageParams
+from piezoscan.sensor import SensorParams
+from piezoscan.stage import StageAxis, StageParams
 
 
 @pytest.mark.parametrize("case", list(CASES))

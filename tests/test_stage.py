@@ -12,15 +12,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from piezoscan.stage import (
-    Amplifier,
-    AmplifierParams,
-    Sensor,
-    SensorParams,
-    StageAxis,
-    StageParams,
-    check_sample_rate,
-)
+from piezoscan.amplifier import Amplifier, AmplifierParams
+from piezoscan.sensor import Sensor, SensorParams
+from piezoscan.stage import StageAxis, StageParams, check_sample_rate
 
 # Eq (41) written out independently: X'' + 721.2 X' + 6.423e7 X = 15.234 v + 1.796 f.
 A0, A1, B0, B1 = 6.423e7, 721.2, 15.234, 1.796
@@ -336,7 +330,7 @@ def test_blocks_refuse_a_parameter_set_of_the_wrong_class():
 
 
 def test_the_noise_stream_is_one_sequence_whatever_the_block_sizes():
-    from piezoscan.stage import SensorParams
+    from piezoscan.sensor import SensorParams
 
     p = SensorParams(noise_rms=3e-9, seed=11)
     whole = p.noise(1000)

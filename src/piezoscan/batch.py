@@ -32,7 +32,7 @@ from .chain import (
 from .hysteresis import N_PARAMS as N_BW
 from .loop import LoopConfig, check_desired, check_disturbance, plant_arrays, plant_step
 from .run_metrics import N_ACC, accumulate, reported_gains, scores_from_accumulator
-from .stage import sensor_step
+from .sensor import sensor_step
 from .validation import check_mask
 
 # Packed plant of one run: parameters [p_act | Ad | Bd | sens_p], state [s_act | s_stage | s_sens].

@@ -34,11 +34,12 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ._jit import njit
+from .amplifier import amplifier_step
 from .control.dispatch import controller_step, report_saturation
 from .control.registry import MODES
 from .hysteresis import bouc_wen_step, linearize
 from .shaping import fir_step
-from .stage import amplifier_step, second_order_step
+from .stage import second_order_step
 
 if TYPE_CHECKING:
     from .loop import LoopConfig

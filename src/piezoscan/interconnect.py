@@ -13,12 +13,13 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .amplifier import amplifier_step
 from .control.dispatch import controller_step, report_saturation
 from .control.registry import RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2
 from .hysteresis import actuator_drive, bouc_wen_step, linearize
 from .loop import ControllerArrays, ControllerChain, LoopConfig, PlantArrays, plant_arrays
-from .stage import amplifier_step, sensor_step
+from .sensor import sensor_step
 
 Block = tuple  # (control.NonlinearIOSystem, initial state)
 

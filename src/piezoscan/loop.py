@@ -27,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import njit
+from .amplifier import AmplifierParams
 from .chain import ControllerArrays, ControllerChain, chain_step
 from .control.base import Controller
 from .control.dispatch import CONTROLLER_CLASSES
@@ -37,15 +38,9 @@ from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
 from .hysteresis import BoucWenParams, actuator_drive
 from .recording import BLOCK_SAMPLES, Recorder, record_names
 from .results import SIGNAL_UNITS, SIGNALS, LoopResult
+from .sensor import SensorParams, sensor_step
 from .shaping import DIGITIZE_METHODS, SHAPERS, design, digitize
-from .stage import (
-    AmplifierParams,
-    SensorParams,
-    StageParams,
-    check_sample_rate,
-    second_order_step,
-    sensor_step,
-)
+from .stage import StageParams, check_sample_rate, second_order_step
 from .validation import (
     MAX_SHAPER_TAPS,
     check_bool,

@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .amplifier import Amplifier
 from .control.reference_model import ReferenceModel
 from .hysteresis import Actuator, Linearizer
 from .loop import N_OUT, LoopConfig, LoopResult, check_record, result_from_output
+from .sensor import Sensor
 from .shaping import InputShaper
-from .stage import Amplifier, Sensor, StageAxis
+from .stage import StageAxis
 
 
 class ObjectLoop:

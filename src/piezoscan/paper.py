@@ -22,10 +22,12 @@ import numpy as np
 
 from . import metrics, shaping
 from . import references as ref
+from .amplifier import AmplifierParams
 from .control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
 from .hysteresis import BoucWenParams, actuator_displacement
 from .loop import LoopConfig, LoopResult, simulate
-from .stage import AmplifierParams, SensorParams, StageParams
+from .sensor import SensorParams
+from .stage import StageParams
 from .units import M_PER_UM
 
 TABLE1_PAPER = {

@@ -1,13 +1,12 @@
-"""Stage axis dynamics, amplifier and sensor (paper Sec. II and eq. 41).
+"""Stage axis dynamics (paper Sec. II and eq. 41).
 
 One axis of the platform is the lightly damped second-order system of eq (41)::
 
     X'' + a1 X' + a0 X = b0 v + b1 f
 
 driven by the actuator displacement expressed in volts, v = x_pa / kv (MATH.md section 3), and a
-disturbance f. It is discretised exactly for a zero-order-held input. The amplifier limits and
-quantises the voltage (the controller board's DAC); the sensor adds seeded white noise, a
-first-order bandwidth, ADC quantisation and an optional one-sample delay.
+disturbance f. It is discretised exactly for a zero-order-held input. The amplifier is in
+:mod:`piezoscan.amplifier`, the sensor in :mod:`piezoscan.sensor`.
 """
 
 from __future__ import annotations
@@ -20,31 +19,22 @@ import numpy as np
 import scipy.linalg
 
 from ._jit import njit
-from .filters import lowpass_alpha
-from .noise import NoiseStream
 from .shaping.designs import damped_period
 from .validation import (
     A0_PER_S2,
-    CONVERTER_BITS,
-    CUTOFF_HZ,
     DAMPING_N_S_PER_M,
     DC_GAIN_M_PER_V,
-    DISPLACEMENT_M,
     DISTURBANCE_GAIN,
     FORCE_PER_VOLT_N_PER_V,
     MAGNIFICATION,
     MASS_KG,
     NATURAL_FREQUENCY_HZ,
-    NOISE_RMS_M,
     SAMPLE_RATE_HZ,
     SAMPLE_TIME_S,
     STIFFNESS_N_PER_M,
     UNDERDAMPED,
-    VOLTAGE_V,
     check_finite,
     check_instance,
-    check_int_range,
-    check_ordered,
     check_positive,
 )
 
@@ -308,182 +298,3 @@ def check_sample_rate(sample_rate_hz: float, stage: StageParams) -> float:
             f"({2.0 * stage.natural_frequency_hz:.1f} Hz)"
         )
     return fs
-
-
-# ---------------------------------------------------------------------------------------------
-# Amplifier
-
-
-@dataclass(frozen=True)
-class AmplifierParams:
-    """Voltage amplifier with the controller board's DAC.
-
-    Parameters
-    ----------
-    u_min, u_max : float
-        Output voltage limits, V, u_min < u_max, both within 10 kV (``VOLTAGE_V``; default
-        0-150 V, a unipolar piezo amplifier).
-    dac_bits : int
-        DAC resolution over [u_min, u_max], 0-32 bits; 0 means no quantisation (default 16).
-    """
-
-    u_min: float = 0.0
-    u_max: float = 150.0
-    dac_bits: int = 16
-
-    def __post_init__(self) -> None:
-        VOLTAGE_V.check("u_min", self.u_min)
-        VOLTAGE_V.check("u_max", self.u_max)
-        check_ordered("u_min", self.u_min, "u_max", self.u_max)
-        check_int_range("dac_bits", self.dac_bits, *CONVERTER_BITS)
-
-    @property
-    def lsb(self) -> float:
-        """Voltage step of the DAC, V (0 when not quantised)."""
-        if self.dac_bits == 0:
-            return 0.0
-        return (self.u_max - self.u_min) / (2.0**self.dac_bits - 1.0)
-
-    def as_array(self) -> np.ndarray:
-        """Parameter vector [u_min, u_max, lsb] for the kernels."""
-        return np.array([self.u_min, self.u_max, self.lsb])
-
-
-@njit(cache=True, inline="always")
-def amplifier_step(p: np.ndarray, u: float) -> tuple[float, bool]:
-    """Limit and quantise the command; return (applied voltage, saturated)."""
-    saturated = False
-    if u > p[1]:
-        u = p[1]
-        saturated = True
-    elif u < p[0]:
-        u = p[0]
-        saturated = True
-    if p[2] > 0.0:
-        u = p[0] + np.rint((u - p[0]) / p[2]) * p[2]
-    return u, saturated
-
-
-class Amplifier:
-    """Voltage limits and DAC quantisation, one sample at a time."""
-
-    def __init__(self, params: AmplifierParams | None = None) -> None:
-        self.params = check_instance("params", params or AmplifierParams(), AmplifierParams)
-        self._p = self.params.as_array()
-        self.saturated = False
-
-    def reset(self) -> None:
-        """Clear the saturation flag."""
-        self.saturated = False
-
-    def step(self, u: float) -> float:
-        """Applied voltage for command ``u`` (V); sets :attr:`saturated`."""
-        ua, self.saturated = amplifier_step(self._p, float(u))
-        return ua
-
-
-# ---------------------------------------------------------------------------------------------
-# Sensor
-
-
-@dataclass(frozen=True)
-class SensorParams:
-    """Displacement sensor: noise, bandwidth, ADC and delay.
-
-    Parameters
-    ----------
-    noise_rms : float
-        White measurement noise, m rms, in [0, 1e-4] (``NOISE_RMS_M``; default 1 nm).
-    bandwidth_hz : float
-        First-order sensor bandwidth, Hz, in [0, 1e9] (``CUTOFF_HZ``); 0 means unlimited
-        (default).
-    adc_bits : int
-        ADC resolution over [range_min, range_max], 0-32 bits; 0 means no quantisation
-        (default 16).
-    range_min, range_max : float
-        Measurement range of the ADC, m, range_min < range_max, both within 1 cm
-        (``DISPLACEMENT_M``; default -50 um to +50 um; clipped outside).
-    delay_samples : int
-        Extra transport delay, 0 or 1 samples.
-    seed : int
-        Seed of the noise generator (same seed, same run).
-    """
-
-    noise_rms: float = 1e-9
-    bandwidth_hz: float = 0.0
-    adc_bits: int = 16
-    range_min: float = -50e-6
-    range_max: float = 50e-6
-    delay_samples: int = 0
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        NOISE_RMS_M.check("noise_rms", self.noise_rms)
-        CUTOFF_HZ.check("bandwidth_hz", self.bandwidth_hz)
-        check_int_range("adc_bits", self.adc_bits, *CONVERTER_BITS)
-        DISPLACEMENT_M.check("range_min", self.range_min)
-        DISPLACEMENT_M.check("range_max", self.range_max)
-        check_ordered("range_min", self.range_min, "range_max", self.range_max)
-        check_int_range("delay_samples", self.delay_samples, 0, 1)
-        check_int_range("seed", self.seed, 0, 2**63 - 1)
-
-    @property
-    def lsb(self) -> float:
-        """Resolution of the ADC, m (0 when not quantised)."""
-        if self.adc_bits == 0:
-            return 0.0
-        return (self.range_max - self.range_min) / (2.0**self.adc_bits - 1.0)
-
-    def as_array(self, sample_time: float) -> np.ndarray:
-        """Parameter vector [alpha, lsb, range_min, range_max, delay] for the kernels."""
-        alpha = lowpass_alpha(self.bandwidth_hz, sample_time)
-        return np.array(
-            [alpha, self.lsb, self.range_min, self.range_max, float(self.delay_samples)]
-        )
-
-    def noise(self, n: int) -> np.ndarray:
-        """The first ``n`` noise samples of this seed, m (what the sensor object draws in turn)."""
-        return self.noise_stream()(n)
-
-    def noise_stream(self) -> NoiseStream:
-        """The noise of this seed as a stream drawn in blocks (the same samples as ``noise``)."""
-        return NoiseStream(self.seed, self.noise_rms)
-
-
-@njit(cache=True, inline="always")
-def sensor_step(p: np.ndarray, s: np.ndarray, x: float, noise: float) -> float:
-    """Measure position ``x`` (m) with additive ``noise`` (m); return the reading y (m).
-
-    ``s`` = [filter state, delayed reading] is updated in place.
-    """
-    s[0] = p[0] * s[0] + (1.0 - p[0]) * x
-    y = s[0] + noise
-    if y > p[3]:
-        y = p[3]
-    elif y < p[2]:
-        y = p[2]
-    if p[1] > 0.0:
-        y = p[2] + np.rint((y - p[2]) / p[1]) * p[1]
-    if p[4] > 0.0:
-        y, s[1] = s[1], y
-    return y
-
-
-class Sensor:
-    """Displacement sensor with seeded noise, stepped one sample at a time."""
-
-    def __init__(self, params: SensorParams | None = None, sample_time: float = 2e-5) -> None:
-        self.params = check_instance("params", params or SensorParams(), SensorParams)
-        self.sample_time = SAMPLE_TIME_S.check("sample_time", sample_time)
-        self._p = self.params.as_array(self.sample_time)
-        self.state = np.zeros(2)
-        self.reset()
-
-    def reset(self, x: float = 0.0) -> None:
-        """Restart the noise sequence from the seed, and rest the filter and delay at ``x`` (m)."""
-        self._noise = self.params.noise_stream()
-        self.state[:] = (x, x)
-
-    def step(self, x: float) -> float:
-        """Reading (m) of true position ``x`` (m)."""
-        return sensor_step(self._p, self.state, float(x), self._noise.next())

@@ -47,7 +47,8 @@ def test_excite_then_identify_writes_a_model_that_recovers_eq9(tmp_path, command
 def test_identify_stage_step_updates_the_stage_of_a_base_model(tmp_path, commands):
     from piezoscan.identify import save_model
     from piezoscan.identify.excitation import generate
-    from piezoscan.stage import SensorParams, StageAxis
+    from piezoscan.sensor import SensorParams
+    from piezoscan.stage import StageAxis
 
     true = StageParams.paper()
     t, u = generate("step", 50e3)

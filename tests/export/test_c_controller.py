@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from piezoscan.amplifier import AmplifierParams
 from piezoscan.chain import ControllerChain
 from piezoscan.control import PAPER_GAINS, RMRACParams
 from piezoscan.control.rmrac import S_PHI0, S_PHI2
@@ -17,7 +18,7 @@ from piezoscan.export.c_controller import HEADER_NAME, SOURCE_NAME, generate_con
 from piezoscan.hysteresis import BoucWenParams
 from piezoscan.loop import LoopConfig, simulate
 from piezoscan.references import sine, square, time_vector
-from piezoscan.stage import AmplifierParams, SensorParams
+from piezoscan.sensor import SensorParams
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler on this machine")
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from piezoscan.amplifier import AmplifierParams
 from piezoscan.identify import generate
 from piezoscan.identify.excitation_kinds import KINDS
-from piezoscan.stage import AmplifierParams
 
 
 def test_sine_is_fig2_voltage_50_plus_50_sin_at_10_hz():

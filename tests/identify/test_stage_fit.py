@@ -14,7 +14,8 @@ from piezoscan.identify import fit_frf, fit_step, generate, rig_record, stage_in
 from piezoscan.identify.data import Record
 from piezoscan.identify.stage_fit import half_power, log_decrement, step_response, zoh_frf
 from piezoscan.loop import LoopConfig
-from piezoscan.stage import SensorParams, StageAxis, StageParams
+from piezoscan.sensor import SensorParams
+from piezoscan.stage import StageAxis, StageParams
 
 FS = 50e3
 TRUE = StageParams.paper()

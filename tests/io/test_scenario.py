@@ -17,6 +17,7 @@ from loop_cases import MINIMAL_SCENARIO as MINIMAL
 
 from piezoscan import references as ref
 from piezoscan import validation as lim
+from piezoscan.amplifier import AmplifierParams
 from piezoscan.control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
 from piezoscan.hysteresis import BoucWenParams
 from piezoscan.io.model_file import save_model
@@ -29,7 +30,8 @@ from piezoscan.io.scenario import (
 )
 from piezoscan.io.scenario_schema import schema_of
 from piezoscan.loop import LoopConfig
-from piezoscan.stage import AmplifierParams, SensorParams, StageParams
+from piezoscan.sensor import SensorParams
+from piezoscan.stage import StageParams
 
 
 def test_example_scenario_loads_and_its_desired_path_is_the_documented_triangle():

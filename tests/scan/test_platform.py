@@ -13,7 +13,8 @@ from piezoscan.loop import LoopConfig, simulate
 from piezoscan.scan.platform import TwoAxisConfig, TwoAxisRunner, simulate_two_axis
 from piezoscan.scan.scanner import scan_platform, simulate_scan, stage_center
 from piezoscan.scan.trajectories import ScanParams
-from piezoscan.stage import SensorParams, StageParams
+from piezoscan.sensor import SensorParams
+from piezoscan.stage import StageParams
 
 
 def _paths(n: int = 6000):

@@ -40,8 +40,8 @@ def run(args: argparse.Namespace) -> int:
 
     ``args`` are the parsed options; returns the exit status.
     """
+    from ..amplifier import AmplifierParams
     from ..identify.excitation import generate, write_csv
-    from ..stage import AmplifierParams
     from .scan import emit
 
     out = Path(args.out)

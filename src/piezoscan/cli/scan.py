@@ -182,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
     from ..scan.metrics import summary
     from ..scan.scanner import scan_platform, simulate_scan
     from ..scan.trajectories import ScanParams
-    from ..stage import SensorParams
+    from ..sensor import SensorParams
     from ..units import M_PER_NM
 
     out = Path(args.out)

@@ -27,6 +27,8 @@ PRECISIONS = ("double", "float")
 SNIPPET_FILES = (
     "hysteresis.c",
     "stage.c",
+    "amplifier.c",
+    "sensor.c",
     "shaping/fir.c",
     "control/derivative.c",
     "control/rmrac.c",

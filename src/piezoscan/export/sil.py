@@ -51,7 +51,7 @@ from ..loop import (
     simulate,
 )
 from ..metrics import mace
-from ..stage import sensor_step
+from ..sensor import sensor_step
 from .c_build import SIL_RECORD, CompiledController
 from .c_export import export_c
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from ..stage import AmplifierParams
+from ..amplifier import AmplifierParams
 from ..validation import (
     check_int_range,
     check_memory,

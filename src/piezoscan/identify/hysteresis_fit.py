@@ -381,10 +381,10 @@ def hysteresis_record(
 ) -> Record:
     """Synthetic record: ``params``' actuator displacement for voltage ``u`` plus seeded noise.
 
-    The noise is :meth:`piezoscan.stage.SensorParams.noise` of the given seed.
+    The noise is :meth:`piezoscan.sensor.SensorParams.noise` of the given seed.
     """
     from ..hysteresis import Actuator
-    from ..stage import SensorParams
+    from ..sensor import SensorParams
 
     u = np.ascontiguousarray(u, dtype=float)
     x = Actuator(params, 1.0 / sample_rate_hz).simulate(u)

@@ -16,7 +16,8 @@ import numpy as np
 from ..control.feedforward import FeedforwardParams
 from ..hysteresis import BoucWenParams
 from ..loop import LoopConfig, simulate
-from ..stage import SensorParams, StageParams
+from ..sensor import SensorParams
+from ..stage import StageParams
 from .data import Record
 from .excitation import generate
 from .hysteresis_fit import HysteresisFit, fit_hysteresis, hysteresis_record

@@ -40,13 +40,14 @@ from typing import Any
 
 import numpy as np
 
+from ..amplifier import AmplifierParams
 from ..control.feedforward import FeedforwardParams
 from ..hysteresis import BoucWenParams
 from ..loop import LoopConfig, LoopResult, open_loop_gain, simulate
 from ..metrics import exclude_after
 from ..metrics import window as time_window
 from ..references import REFERENCE_KINDS, ReferenceSpec, square_edges, time_vector
-from ..stage import AmplifierParams, StageParams
+from ..stage import StageParams
 from .scenario_schema import (
     DURATION,
     INTEGRATION_KEYS,

@@ -13,11 +13,13 @@ from typing import Any
 
 import numpy as np
 
+from ..amplifier import AmplifierParams
 from ..control.pid import PIDParams
 from ..control.rmrac import PAPER_GAINS, RMRACParams
 from ..hysteresis import BoucWenParams
 from ..references import ReferenceSpec
-from ..stage import AmplifierParams, SensorParams, StageParams
+from ..sensor import SensorParams
+from ..stage import StageParams
 from ..units import NM_PER_M, PER_M, UM_PER_M
 from .csv_table import read_matrix
 from .model_file import load_model

@@ -5,7 +5,7 @@ actuator, stage and sensor, exactly as one axis of :mod:`piezoscan.loop`. The co
 :func:`run_two_axis_kernel` steps both axes sample by sample with the same block kernels as
 :func:`piezoscan.loop.run_kernel` (:func:`~piezoscan.chain.chain_step`,
 :func:`~piezoscan.hysteresis.bouc_wen_step`, :func:`~piezoscan.stage.second_order_step`,
-:func:`~piezoscan.stage.sensor_step`); no block's formula is written again here.
+:func:`~piezoscan.sensor.sensor_step`); no block's formula is written again here.
 
 Cross-coupling
 --------------
@@ -41,7 +41,8 @@ from ..loop import (
     record_sample,
     result_from_output,
 )
-from ..stage import second_order_step, sensor_step
+from ..sensor import sensor_step
+from ..stage import second_order_step
 from ..validation import check_range
 
 MAX_COUPLING = 0.5
