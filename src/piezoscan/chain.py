@@ -6,6 +6,7 @@ and the measurement y (m) and returns the voltage u_a (V) for the DAC::
     r   = shaper(x_d) / r_scale                       ZVD, then the command in volts
     xm  = reference model(r)                          eq (42)
     u   = controller(r, xm, y)                        RMRAC (eq. 43-44) | PID | open loop
+    u  += u_add                                       learning feedforward (chain_step_add), or 0
     u_a = amplifier(linearizer(u))                    u - h_hat/kv (eq. 8), limits and DAC
     h_hat <- observer(u_a)                            eq (7), driven by the applied voltage
 
@@ -111,18 +112,45 @@ def chain_step(
     Returns (r, xm, u, u_a, saturated). Shaper, reference model (eq. 42), controller,
     linearizer (eq. 8), amplifier, observer (eq. 7), in that order; states update in place.
     The loop kernels call it with the fields unpacked once, before their loop: taking arrays
-    out of a tuple at every sample made the loop 30 % slower.
+    out of a tuple at every sample made the loop 30 % slower. It is :func:`chain_step_add`
+    with no added voltage (bit for bit the same numbers).
+    """
+    return chain_step_add(
+        taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
+        x_d, y, dt, 0.0,
+    )
+
+
+@njit(cache=True, inline="always")
+def chain_step_add(
+    taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p,
+    x_d, y, dt, u_add,
+):
+    """:func:`chain_step` with a voltage ``u_add`` (V) added to the controller's output.
+
+    The signal path: ``u = controller(r, xm, y) + u_add``, then the linearizer (eq. 8) and the
+    amplifier's limits and DAC, so the limits act on the sum and the anti-windup
+    (``report_saturation``) sees it; the controller is told the applied voltage less
+    ``u_add`` (its own share). This is where a learning controller's feedforward enters
+    (:mod:`piezoscan.learning`). With ``u_add == 0.0`` nothing is added or subtracted: the
+    numbers are those of a chain without the hook, bit for bit. Returns (r, xm, u, u_a,
+    saturated) with ``u`` the sum.
     """
     r = fir_step(taps, shaper_buf, x_d) / r_scale
     xm = s_ref[0]
     u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt)
+    if u_add != 0.0:
+        u = u + u_add
     second_order_step(Adm, Bdm, s_ref, r, 0.0)
     u_ff = linearize(p_obs, s_obs, u) if lin_on else u
     u_a, saturated = amplifier_step(amp_p, u_ff)
     if lin_on:
         bouc_wen_step(p_obs, s_obs, u_a, dt)
-    # The applied voltage as a controller output: undo the linearizer's offset.
-    report_saturation(mode, cp, cs, saturated, u_a + (u - u_ff), dt)
+    # The applied voltage as a controller output: undo the linearizer's offset (and u_add).
+    u_ctrl = u_a + (u - u_ff)
+    if u_add != 0.0:
+        u_ctrl = u_ctrl - u_add
+    report_saturation(mode, cp, cs, saturated, u_ctrl, dt)
     return r, xm, u, u_a, saturated
 
 
@@ -278,6 +306,7 @@ __all__ = [
     "ControllerArrays",
     "ControllerChain",
     "chain_step",
+    "chain_step_add",
     "packed_chain_step",
     "memory_chain_step",
     "unpack_chain",
