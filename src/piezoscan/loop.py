@@ -6,6 +6,7 @@ The signal path is the architecture. Each sample k, in this order::
     r   = shaper(x_d) / r_scale                       ZVD, then the command in volts
     xm  = reference model(r)                          eq (42), shared by both controllers
     u   = controller(r, xm, y)                        RMRAC | PID | open loop
+    u  += u_add                                       learning feedforward (chain_step_add), or 0
     u_a = amplifier(linearizer(u))                    u - h_hat/kv, then limits and DAC
     h_hat <- observer(u_a)                            eq (7), driven by the applied voltage
     h   = actuator(u_a)                               asymmetric Bouc-Wen
