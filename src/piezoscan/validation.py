@@ -293,6 +293,13 @@ SUBSTEP_V = Interval(1e-6, 1e3, unit="V")
 """Largest voltage change of one Bouc-Wen sub-step, 1 uV to 1 kV (default 0.25 V)."""
 SUBSTEPS = (1, 1024)
 """Most midpoint sub-steps of the Bouc-Wen integration along one voltage jump (integers)."""
+CREEP_TIME_CONSTANT_S = Interval(1e-4, 1e5, unit="s")
+"""Time constant tau_i of one creep term (:class:`piezoscan.creep.CreepParams`), 0.1 ms to
+1e5 s (a day)."""
+CREEP_GAIN = Interval(0.0, 1.0)
+"""Gain g_i of one creep term, the fraction of the fast response it adds at DC, [0, 1]."""
+MAX_CREEP_TERMS = 8
+"""Most terms of a creep model (eight decades at one time constant a decade)."""
 
 NATURAL_FREQUENCY_HZ = Interval(1.0, 1e6, unit="Hz")
 """Undamped natural frequency of a stage mode (and of a shaper's design), 1 Hz to 1 MHz."""

@@ -26,6 +26,7 @@ PRECISIONS = ("double", "float")
 
 SNIPPET_FILES = (
     "hysteresis.c",
+    "creep.c",
     "stage.c",
     "amplifier.c",
     "sensor.c",

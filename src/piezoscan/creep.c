@@ -1,0 +1,18 @@
+/* piezoscan.creep in C: the multi-time-constant linear creep operator in series with the
+ * hysteresis, G_c(s) = 1 + sum_i g_i / (tau_i s + 1), each term advanced exactly for a
+ * zero-order-held input (creep.py). In float, a time constant of 1e5 samples or more moves its
+ * state by less than the state's rounding step each sample: use double for long creep. */
+
+/* pz-function: pz_creep_step */
+/* p = [b_0 .. b_{n-1}, g_0 .. g_{n-1}] with b_i = 1 - exp(-dt / tau_i), s = [z_0 .. z_{n-1}]
+ * (V): returns v_c = v + sum_i g_i z_i, then z_i += b_i (v - z_i). n = 0 returns v. */
+static pz_real pz_creep_step(const pz_real *p, pz_real *s, int n, pz_real v)
+{
+    pz_real out = v;
+    int i;
+    for (i = 0; i < n; i++) {
+        out += p[n + i] * s[i];
+        s[i] += p[i] * (v - s[i]);
+    }
+    return out;
+}
