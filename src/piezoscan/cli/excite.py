@@ -8,7 +8,7 @@ from pathlib import Path
 from ..identify.excitation_kinds import DEFAULTS, KINDS
 
 _UNITS = {"amplitude": " V", "offset": " V", "duration": " s", "frequency": " Hz",
-          "f_low": " Hz", "f_high": " Hz", "delay": " s"}
+          "f_low": " Hz", "f_high": " Hz", "delay": " s", "hold": " s"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--f-low", type=float, metavar="HZ", help="chirp/multisine band start")
     parser.add_argument("--f-high", type=float, metavar="HZ", help="chirp/multisine band end")
     parser.add_argument("--delay", type=float, metavar="S", help="rest before the step, s")
+    parser.add_argument("--hold", type=float, metavar="S",
+                        help="hold: how long the step is held before going back, s")
     parser.add_argument("--levels", type=int, help="staircase steps up (and down)")
     parser.add_argument("--u-min", type=float, default=0.0, metavar="V",
                         help="amplifier lower limit, V (default 0)")
@@ -51,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {str(out)!r} is a folder, not a file")
     amp = AmplifierParams(u_min=args.u_min, u_max=args.u_max)
     given = {k: getattr(args, k) for k in ("amplitude", "offset", "duration", "frequency",
-                                           "f_low", "f_high", "delay", "levels")}
+                                           "f_low", "f_high", "delay", "levels", "hold")}
     t, u = generate(args.kind, args.rate, amplifier=amp, **given)
     write_csv(out, t, u)
     used = {**DEFAULTS[args.kind], **{k: v for k, v in given.items() if v is not None}}

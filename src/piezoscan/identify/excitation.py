@@ -11,7 +11,10 @@ voltage limits (default 0-150 V): a signal that would leave them is refused, nev
   number of periods long (flat spectrum, low crest factor);
 - ``step``: one step from ``offset`` to ``offset + amplitude`` after a rest;
 - ``staircase``: up and down in equal steps with DC holds (determines the creep-like delta of
-  the printed Bouc-Wen form far better than a sine).
+  the printed Bouc-Wen form far better than a sine);
+- ``hold``: a step from ``offset`` to ``offset + amplitude`` after a rest of ``delay``, held
+  for ``hold`` seconds (10 s by default), then back to ``offset``: the record
+  :func:`piezoscan.identify.creep_fit.fit_creep` identifies creep from.
 """
 
 from __future__ import annotations
@@ -64,6 +67,7 @@ def generate(
     f_high: float | None = None,
     delay: float | None = None,
     levels: int | None = None,
+    hold: float | None = None,
     amplifier: AmplifierParams | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Excitation ``kind`` as (t in s, u in V); unset options take :data:`DEFAULTS`.
@@ -83,9 +87,11 @@ def generate(
     f_low, f_high : float
         Band of ``chirp`` and ``multisine``, Hz (below half the sample rate).
     delay : float
-        Rest before the ``step``, s.
+        Rest before the ``step`` (and the ``hold``), s.
     levels : int
         Steps up (and down) of ``staircase``.
+    hold : float
+        How long ``hold`` holds its step before going back, s (delay + hold < duration).
     amplifier : AmplifierParams
         Voltage limits to respect (default 0-150 V).
 
@@ -95,7 +101,8 @@ def generate(
         For an unknown kind, a bad option, or a signal leaving the amplifier limits.
     """
     opts = _options(kind, amplitude=amplitude, offset=offset, duration=duration,
-                    frequency=frequency, f_low=f_low, f_high=f_high, delay=delay, levels=levels)
+                    frequency=frequency, f_low=f_low, f_high=f_high, delay=delay, levels=levels,
+                    hold=hold)
     a = check_range("amplitude", opts["amplitude"], 0.0, 1e4, low_open=True)
     off = check_range("offset", opts["offset"], -1e4, 1e4)
     n = check_sample_count("duration", opts["duration"], "rate", rate_hz)
@@ -180,8 +187,19 @@ def _staircase(t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict) 
     return off - a + 2 * a * steps[idx] / m
 
 
+def _hold(t: np.ndarray, rate_hz: float, a: float, off: float, opts: dict) -> np.ndarray:
+    """``offset``, then ``offset + amplitude`` from ``delay`` for ``hold`` seconds, then back."""
+    d = check_range("delay", opts["delay"], 0.0)
+    h = check_range("hold", opts["hold"], 0.0, low_open=True)
+    if d + h >= t[-1]:
+        raise ValueError(f"delay + hold = {d + h:g} s must be shorter than the duration "
+                         f"({t[-1] + 1.0 / rate_hz:g} s), so the step comes back")
+    half = 0.5 / rate_hz
+    return np.where((t >= d - half) & (t < d + h - half), off + a, off)
+
+
 _WAVEFORMS = {"sine": _sine, "square": _square, "chirp": _chirp, "multisine": _multisine_wave,
-              "step": _step, "staircase": _staircase}
+              "step": _step, "staircase": _staircase, "hold": _hold}
 """The waveform of each kind of :data:`KINDS`."""
 
 

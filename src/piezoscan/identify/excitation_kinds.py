@@ -9,7 +9,7 @@ from __future__ import annotations
 
 __all__ = ["DEFAULTS", "KINDS"]
 
-KINDS = ("sine", "square", "chirp", "multisine", "step", "staircase")
+KINDS = ("sine", "square", "chirp", "multisine", "step", "staircase", "hold")
 """Excitation kinds, in the order of the command's help."""
 
 DEFAULTS = {
@@ -20,5 +20,6 @@ DEFAULTS = {
     "multisine": dict(amplitude=5.0, offset=75.0, duration=1.0, f_low=200.0, f_high=3000.0),
     "step": dict(amplitude=10.0, offset=70.0, duration=0.05, delay=0.005),
     "staircase": dict(amplitude=50.0, offset=50.0, duration=2.0, levels=4),
+    "hold": dict(amplitude=50.0, offset=25.0, duration=20.0, delay=0.1, hold=10.0),
 }
 """Default settings of each kind (amplitude and offset in V, times in s, frequencies in Hz)."""
