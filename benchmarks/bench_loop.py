@@ -56,11 +56,11 @@ from piezoscan.loop import (  # noqa: E402
     SIGNALS,
     ControllerChain,
     LoopConfig,
-    plant_arrays,
     run_kernel,
     simulate,
 )
 from piezoscan.object_loop import ObjectLoop  # noqa: E402
+from piezoscan.plant import plant_arrays  # noqa: E402
 
 COLUMNS = SIGNALS[2:]
 """Signals in the columns of the loop's output array (r, x_m, ..., saturated)."""

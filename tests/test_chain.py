@@ -16,7 +16,8 @@ from piezoscan.chain import (
     chain_step,
     packed_chain_step,
 )
-from piezoscan.loop import PlantArrays, plant_step, simulate
+from piezoscan.loop import simulate
+from piezoscan.plant import PlantArrays, plant_step
 
 
 def test_controller_chain_equals_controller_side_of_simulate():

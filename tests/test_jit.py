@@ -48,6 +48,21 @@ def test_a_change_in_an_inlined_kernel_of_another_file_recompiles_the_caller(tmp
     assert changed == {"u": 7.0, "hits": 0, "misses": 1}
 
 
+def test_an_index_naming_a_class_since_removed_is_stale_not_an_error(tmp_path):
+    import pickle
+
+    shutil.copytree(PACKAGE, tmp_path / "piezoscan",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    assert json.loads(_run(_DISPATCH, tmp_path))["misses"] == 1
+    (index,) = (tmp_path / "piezoscan" / "control" / "__pycache__").glob("dispatch.controller_step*.nbi")
+    with open(index, "rb") as f:
+        version = pickle.load(f)
+    # What an older piezoscan's index holds after a record type moved: a reference that no
+    # longer resolves (numba unpickles it before it compares the stamp).
+    index.write_bytes(pickle.dumps(version) + b"cpiezoscan.loop\nPlantArraysOfOld\n.")
+    assert json.loads(_run(_DISPATCH, tmp_path)) == {"u": 6.0, "hits": 0, "misses": 1}
+
+
 _IMPORT_ALL = """
 import importlib, pkgutil, piezoscan
 for m in pkgutil.walk_packages(piezoscan.__path__, "piezoscan."):

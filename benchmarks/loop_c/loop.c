@@ -33,32 +33,32 @@ int run_loop(long n, const double *x_d, const double *f, const double *noise, do
              const double *Adm, const double *Bdm, double *s_ref, int mode, const double *cp,
              double *cs, int lin_on, const double *p_obs, double *s_obs, const double *amp_p,
              const double *p_act, double *s_act, const double *Ad, const double *Bd,
-             double *s_stage, const double *sens_p, double *s_sens, double *out);
+             double *s_stage, int n_modes, const double *sens_p, double *s_sens, double *out);
 
 int run_loop(long n, const double *x_d, const double *f, const double *noise, double dt,
              const double *taps, long ntaps, double *shaper_buf, double r_scale,
              const double *Adm, const double *Bdm, double *s_ref, int mode, const double *cp,
              double *cs, int lin_on, const double *p_obs, double *s_obs, const double *amp_p,
              const double *p_act, double *s_act, const double *Ad, const double *Bd,
-             double *s_stage, const double *sens_p, double *s_sens, double *out)
+             double *s_stage, int n_modes, const double *sens_p, double *s_sens, double *out)
 {
     for (long k = 0; k < n; k++) {
-        double x = s_stage[0];
+        double x = pz_stage_position(s_stage, n_modes);
         double y = pz_sensor_step(sens_p, s_sens, x, noise[k]);
         /* controller side: chain.chain_step */
         double r = pz_fir_step(taps, shaper_buf, ntaps, x_d[k]) / r_scale;
         double xm = s_ref[0];
         double u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt);
-        pz_second_order_step(Adm, Bdm, s_ref, r, 0.0);
+        pz_second_order_step(Adm, Bdm, s_ref, 1, r, 0.0);
         double u_ff = lin_on ? pz_linearize(p_obs, s_obs, u) : u;
         int sat;
         double u_a = pz_amplifier_step(amp_p, u_ff, &sat);
         if (lin_on) pz_bouc_wen_step(p_obs, s_obs, u_a, dt);
         report_saturation(mode, cp, cs, sat, u_a + (u - u_ff), dt);
-        /* plant side: loop.plant_step */
+        /* plant side: plant.plant_step */
         double h;
         double v = pz_actuator_drive(p_act, s_act, u_a, dt, &h);
-        pz_second_order_step(Ad, Bd, s_stage, v, f[k]);
+        pz_second_order_step(Ad, Bd, s_stage, n_modes, v, f[k]);
         double *o = out + k * N_OUT;
         o[0] = r;
         o[1] = xm;

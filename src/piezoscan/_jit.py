@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import pickle
 from pathlib import Path
 
 import numba
@@ -73,7 +74,30 @@ def _register_locators() -> None:
     impl._locator_classes = [*twins, *impl._locator_classes]
 
 
+def _tolerate_stale_indexes() -> None:
+    """Make numba treat a cache index it cannot unpickle as empty (then it recompiles).
+
+    numba unpickles an index's stamp and its overloads together, before it compares the stamp:
+    an index written by an older piezoscan that names a class since moved (a kernel's record
+    type) raised ``AttributeError`` at the first call, instead of being found stale.
+    """
+    cls = caching.IndexDataCacheFile
+    if getattr(cls._load_index, "_piezoscan_tolerant", False):
+        return
+    load = cls._load_index
+
+    def _load_index(self):
+        try:
+            return load(self)
+        except (AttributeError, ImportError, EOFError, pickle.UnpicklingError):
+            return {}
+
+    _load_index._piezoscan_tolerant = True
+    cls._load_index = _load_index
+
+
 _register_locators()
+_tolerate_stale_indexes()
 
 njit = numba.njit
 """numba's ``njit``; importing it from here guarantees the locators above are registered."""

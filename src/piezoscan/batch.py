@@ -29,17 +29,12 @@ from .chain import (
     chain_step,
     unpack_chain,
 )
-from .hysteresis import N_PARAMS as N_BW
-from .loop import LoopConfig, check_desired, check_disturbance, plant_arrays, plant_step
+from .loop import LoopConfig, check_desired, check_disturbance
+from .plant import pack_plant, plant_arrays, plant_step, unpack_plant
 from .run_metrics import N_ACC, accumulate, reported_gains, scores_from_accumulator
 from .sensor import sensor_step
+from .stage import stage_position
 from .validation import check_mask
-
-# Packed plant of one run: parameters [p_act | Ad | Bd | sens_p], state [s_act | s_stage | s_sens].
-PP_ACT, PP_AD, PP_BD, PP_SENS = 0, N_BW, N_BW + 4, N_BW + 8
-N_PP = N_BW + 13
-PS_ACT, PS_STAGE, PS_SENS = 0, 2, 4
-N_PS = 6
 
 MAX_BLOCK_VALUES = 4_000_000
 """Largest noise block (runs x samples) drawn at once: 32 MB."""
@@ -52,16 +47,6 @@ def _pad(rows: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-def _plant_rows(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
-    p = plant_arrays(config)
-    params = np.concatenate([p.p_act, p.Ad.ravel(), p.Bd.ravel(), p.sens_p])
-    state = np.concatenate([p.s_act, p.s_stage, p.s_sens])
-    if params.shape[0] != N_PP or state.shape[0] != N_PS:  # a block's vector grew
-        raise RuntimeError(f"the plant's arrays ({params.shape[0]}, {state.shape[0]} values) "
-                           f"no longer fit the batch layout PP_*/PS_* ({N_PP}, {N_PS})")
-    return params, state
-
-
 @njit(cache=True, nogil=True)
 def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
     """Advance one run (packed chain ``p``, ``s``; packed plant ``pp``, ``ps``; accumulator
@@ -70,16 +55,10 @@ def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
     taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p = (
         unpack_chain(p, s))
     dt = p[H_DT]
-    p_act = pp[PP_ACT:PP_AD]
-    Ad = pp[PP_AD:PP_BD].reshape((2, 2))
-    Bd = pp[PP_BD:PP_SENS].reshape((2, 2))
-    sens_p = pp[PP_SENS:N_PP]
-    s_act = ps[PS_ACT:PS_STAGE]
-    s_stage = ps[PS_STAGE:PS_SENS]
-    s_sens = ps[PS_SENS:N_PS]
+    p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens = unpack_plant(pp, ps)
     for j in range(noise.shape[0]):
         k = k0 + j
-        x = s_stage[0]
+        x = stage_position(s_stage)
         y = sensor_step(sens_p, s_sens, x, noise[j])
         _r, xm, _u, u_a, sat = chain_step(
             taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
@@ -137,9 +116,9 @@ def run_batch(
     chains = [ControllerChain(c) for c in configs]
     P = _pad([c.params for c in chains])
     S = _pad([c.state for c in chains])
-    plants = [_plant_rows(c) for c in configs]
-    PP = np.stack([p for p, _ in plants])
-    PS = np.stack([s for _, s in plants])
+    plants = [pack_plant(plant_arrays(c)) for c in configs]
+    PP = _pad([p for p, _ in plants])
+    PS = _pad([s for _, s in plants])
     acc = np.zeros((len(configs), N_ACC))
     streams = [c.sensor.noise_stream() for c in configs]
     n = x_d.shape[0]

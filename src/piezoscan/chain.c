@@ -15,7 +15,7 @@ static pz_real pz_chain_step(const pz_real *taps, pz_real *shaper_buf, long n_ta
     pz_real r = pz_fir_step(taps, shaper_buf, n_taps, x_d) / r_scale;
     pz_real xm = s_ref[0];
     pz_real u = PZ_CONTROLLER_STEP(cp, cs, r, xm, s_ref[1], y, dt);
-    pz_second_order_step(Adm, Bdm, s_ref, r, PZ_R(0.0));
+    pz_second_order_step(Adm, Bdm, s_ref, 1, r, PZ_R(0.0));
     pz_real u_ff = lin_on ? pz_linearize(p_obs, s_obs, u) : u;
     pz_real u_a = pz_amplifier_step(amp_p, u_ff, saturated);
     if (lin_on) pz_bouc_wen_step(p_obs, s_obs, u_a, dt);

@@ -18,8 +18,10 @@ from .control.dispatch import controller_step, report_saturation
 from .control.registry import RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2
 from .hysteresis import actuator_drive, bouc_wen_step, linearize
-from .loop import ControllerArrays, ControllerChain, LoopConfig, PlantArrays, plant_arrays
+from .loop import ControllerArrays, ControllerChain, LoopConfig
+from .plant import PlantArrays, plant_arrays
 from .sensor import sensor_step
+from .stage import stacked_to_full
 
 Block = tuple  # (control.NonlinearIOSystem, initial state)
 
@@ -164,7 +166,7 @@ def loop_interconnect(config: LoopConfig):
         _linearizer_block(c, dt),
         _amplifier_block(c, dt),
         _actuator_block(p, dt),
-        _linear("stage", p.Ad, p.Bd, [[1.0, 0.0]], [[0.0, 0.0]], ["v", "f"], ["x"], dt),
+        _linear("stage", *stacked_to_full(p.Ad, p.Bd), [[0.0, 0.0]], ["v", "f"], ["x"], dt),
     ]
     outlist = ["r", "xm", "x", "y", "u", "u_a", "h", "h_hat", "phi0", "phi1", "phi2",
                "e_hat", "sat"]

@@ -23,7 +23,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -36,12 +35,13 @@ from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams
 from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
-from .hysteresis import BoucWenParams, actuator_drive
+from .hysteresis import BoucWenParams
+from .plant import plant_arrays, plant_step
 from .recording import BLOCK_SAMPLES, Recorder, record_names
 from .results import SIGNAL_UNITS, SIGNALS, LoopResult
 from .sensor import SensorParams, sensor_step
 from .shaping import DIGITIZE_METHODS, SHAPERS, design, digitize
-from .stage import StageParams, check_sample_rate, second_order_step
+from .stage import StageParams, check_sample_rate, stage_position
 from .validation import (
     MAX_SHAPER_TAPS,
     check_bool,
@@ -196,60 +196,17 @@ def check_shaper_length(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
     return amps, times
 
 
-class PlantArrays(NamedTuple):
-    """Parameter and state arrays of the plant side of one axis (actuator, stage, sensor)."""
-
-    p_act: np.ndarray
-    """Actuator parameters (Bouc-Wen, eq. 9)."""
-    s_act: np.ndarray
-    """Actuator state (h, the last applied voltage)."""
-    Ad: np.ndarray
-    """Stage eq. (41), ZOH state matrix (2 x 2)."""
-    Bd: np.ndarray
-    """Stage input matrix (2 x 2, columns v and f)."""
-    s_stage: np.ndarray
-    """Stage state (x, x'), m and m/s."""
-    sens_p: np.ndarray
-    """Sensor parameters (bandwidth, ADC, delay)."""
-    s_sens: np.ndarray
-    """Sensor state (filter and delay)."""
-
-
-def plant_arrays(config: LoopConfig) -> PlantArrays:
-    """The plant's arrays of a configuration, at rest."""
-    dt = config.sample_time
-    Ad, Bd = config.stage.discretize(dt)
-    return PlantArrays(
-        p_act=config.actuator.as_array(), s_act=np.zeros(2), Ad=Ad, Bd=Bd,
-        s_stage=np.zeros(2), sens_p=config.sensor.as_array(dt), s_sens=np.zeros(2),
-    )
-
-
-# The loop kernels unpack the records once, before their loop, and call the per-sample
-# kernels on their fields (see chain_step).
-
-
-@njit(cache=True, inline="always")
-def plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f, dt):
-    """Plant side of one sample on the fields of :class:`PlantArrays`: actuator then stage.
-
-    Returns the hysteresis h (m) of the sample.
-    """
-    h, v = actuator_drive(p_act, s_act, u_a, dt)
-    second_order_step(Ad, Bd, s_stage, v, f)
-    return h
-
-
 @njit(cache=True)
 def run_kernel(x_d, f, noise, dt, c, p, out):
     """Run the loop over a whole record; fills ``out`` (n x N_OUT). States end updated.
 
-    ``c`` and ``p`` are the axis's :class:`ControllerArrays` and :class:`PlantArrays`.
+    ``c`` and ``p`` are the axis's :class:`ControllerArrays` and
+    :class:`~piezoscan.plant.PlantArrays`.
     """
     taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p = c
     p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens = p
     for k in range(x_d.shape[0]):
-        x = s_stage[0]
+        x = stage_position(s_stage)
         y = sensor_step(sens_p, s_sens, x, noise[k])
         r, xm, u, u_a, sat = chain_step(
             taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
@@ -399,8 +356,9 @@ def result_from_output(config: LoopConfig, x_d: np.ndarray, out: np.ndarray) -> 
 
 
 def open_loop_gain(config: LoopConfig) -> float:
-    """Feedforward gain that makes the open loop track x_d statically: r_scale / stage DC gain."""
-    return check_positive("r_scale", config.rmrac.r_scale) / config.stage.dc_gain
+    """Feedforward gain that makes the open loop track x_d statically: r_scale / the stage's DC
+    gain (all its modes)."""
+    return check_positive("r_scale", config.rmrac.r_scale) / config.stage.total_dc_gain
 
 
 __all__ = [
@@ -408,15 +366,12 @@ __all__ = [
     "LoopResult",
     "ControllerChain",
     "ControllerArrays",
-    "PlantArrays",
-    "plant_arrays",
     "SIGNAL_COLUMNS",
     "record_sample",
     "SIGNALS",
     "SIGNAL_UNITS",
     "check_shaper_length",
     "simulate",
-    "plant_step",
     "chain_step",
     "result_from_output",
     "check_record",

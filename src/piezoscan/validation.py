@@ -369,6 +369,25 @@ MISMATCH_FACTOR = Interval(0.01, 100.0)
 RELATIVE_AMPLITUDE = Interval(0.0, 1e6, low_open=True)
 """Relative amplitude of one tone of a multisine, (0, 1e6]."""
 
+RC_GAIN_V_PER_M = Interval(0.0, 1e12, low_open=True, unit="V/m")
+"""Learning gain kr of the repetitive controller, (0, 1e12] V/m (the PID's kp range; the
+paper stage's inverse static gain is 4.2e6 V/m)."""
+RC_LEAD_SAMPLES = (0, 4096)
+"""Phase lead m of the repetitive controller, samples (integers; 82 ms at 50 kHz)."""
+RC_Q_CUTOFF_HZ = Interval(0.0, 1e9, unit="Hz")
+"""Cut-off of the repetitive controller's zero-phase Q filter, 0 (none: Q = 1) to 1 GHz, and
+below the Nyquist frequency."""
+RC_Q_HALF_LENGTH = (0, 4096)
+"""Half-length L of the zero-phase Q filter (2 L + 1 taps, L samples of look-ahead)."""
+RC_Q_TAP = Interval(-1.0, 1.0)
+"""One tap of a Q filter given by its taps, [-1, 1] (a low-pass's taps sum to 1)."""
+RC_PERIOD_SAMPLES = (2, 10_000_000)
+"""Period N of the repetitive controller, samples (one line pair; 200 s at 50 kHz, 80 MB of
+delay line in double)."""
+
+MAX_MODES = 8
+"""Most modes a stage axis may have (:class:`piezoscan.stage.StageParams`)."""
+
 MAX_SHAPER_TAPS = 16_384
 """Most FIR taps of an input shaper on the sample grid (0.33 s of delay at 50 kHz)."""
 

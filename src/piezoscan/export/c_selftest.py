@@ -56,7 +56,7 @@ def selftest_vectors(config: LoopConfig, desired: np.ndarray | None = None) -> S
     if desired is None or len(desired) < 2:
         desired = default_track(config)
     track = np.asarray(desired, dtype=float)[:TRACK_SAMPLES]
-    reach = config.stage.dc_gain * config.amplifier.u_max
+    reach = config.stage.total_dc_gain * config.amplifier.u_max
     x_d = np.concatenate([track, np.full(LIMIT_SAMPLES, REACH_FACTOR * reach)])
     res = simulate(config, x_d)
     return SelftestVectors(x_d, res.y, res.u_a, res.saturated)

@@ -45,13 +45,13 @@ from ..loop import (
     LoopConfig,
     LoopResult,
     check_record,
-    plant_arrays,
-    plant_step,
     result_from_output,
     simulate,
 )
 from ..metrics import mace
+from ..plant import plant_arrays, plant_step
 from ..sensor import sensor_step
+from ..stage import stage_position
 from .c_build import SIL_RECORD, CompiledController
 from .c_export import export_c
 
@@ -80,7 +80,7 @@ def sil_kernel(step, memory, x_d, f, noise, dt, p, rec, from_rec, out):
     """
     p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens = p
     for k in range(x_d.shape[0]):
-        x = s_stage[0]
+        x = stage_position(s_stage)
         y = sensor_step(sens_p, s_sens, x, noise[k])
         u_a = step(memory.ctypes, x_d[k], y, rec.ctypes)
         h = plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)

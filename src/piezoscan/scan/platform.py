@@ -28,21 +28,21 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import njit
+from ..chain import chain_step_add
 from ..hysteresis import actuator_drive
+from ..learning.dispatch import LearnArrays, learning_step, no_learning
 from ..loop import (
     N_OUT,
     ControllerArrays,
     ControllerChain,
     LoopConfig,
     LoopResult,
-    PlantArrays,
-    chain_step,
-    plant_arrays,
     record_sample,
     result_from_output,
 )
+from ..plant import PlantArrays, plant_arrays
 from ..sensor import sensor_step
-from ..stage import second_order_step
+from ..stage import second_order_step, stage_position
 from ..validation import check_range
 
 MAX_COUPLING = 0.5
@@ -140,6 +140,8 @@ class AxisArrays(NamedTuple):
 
     chain: ControllerArrays
     plant: PlantArrays
+    learn: LearnArrays
+    """The axis's learning input (:mod:`piezoscan.learning.dispatch`; mode 0: none)."""
 
 
 @njit(cache=True)
@@ -148,28 +150,37 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
     """Run both axes over a record; fills ``out_x``, ``out_y`` (n x N_OUT). States end updated.
 
     ``ax`` and ``ay`` are the axes' :class:`AxisArrays` (updated in place), ``cxy``, ``cyx``
-    the drive coupling coefficients. Per sample: both sensors, both controller chains, both
-    actuators, then the coupled stage. Each record is unpacked once, before the loop, as in
-    :func:`piezoscan.loop.run_kernel`.
+    the drive coupling coefficients. Per sample: both sensors, both controller chains (each
+    with its learning voltage, :func:`~piezoscan.learning.dispatch.learning_step` of the
+    error x_m - y, when its learning mode is not 0), both actuators, then the coupled stage.
+    Each record is unpacked once, before the loop, as in :func:`piezoscan.loop.run_kernel`.
     """
     (taps_x, buf_x, rs_x, Adm_x, Bdm_x, sref_x, mode_x, cp_x, cs_x, lin_x, pobs_x, sobs_x,
      amp_x) = ax.chain
     (taps_y, buf_y, rs_y, Adm_y, Bdm_y, sref_y, mode_y, cp_y, cs_y, lin_y, pobs_y, sobs_y,
      amp_y) = ay.chain
+    lmode_x, lp_x, ls_x = ax.learn
+    lmode_y, lp_y, ls_y = ay.learn
     p_act_x, s_act_x, Ad_x, Bd_x, s_stage_x, sens_px, s_sens_x = ax.plant
     p_act_y, s_act_y, Ad_y, Bd_y, s_stage_y, sens_py, s_sens_y = ay.plant
     for k in range(xd_x.shape[0]):
-        x = s_stage_x[0]
-        y = s_stage_y[0]
+        x = stage_position(s_stage_x)
+        y = stage_position(s_stage_y)
         ym_x = sensor_step(sens_px, s_sens_x, x, noise_x[k])
         ym_y = sensor_step(sens_py, s_sens_y, y, noise_y[k])
-        r_x, xm_x, u_x, ua_x, sat_x = chain_step(
+        add_x = 0.0
+        if lmode_x != 0:
+            add_x = learning_step(lmode_x, lp_x, ls_x, sref_x[0] - ym_x)
+        add_y = 0.0
+        if lmode_y != 0:
+            add_y = learning_step(lmode_y, lp_y, ls_y, sref_y[0] - ym_y)
+        r_x, xm_x, u_x, ua_x, sat_x = chain_step_add(
             taps_x, buf_x, rs_x, Adm_x, Bdm_x, sref_x, mode_x, cp_x, cs_x, lin_x, pobs_x,
-            sobs_x, amp_x, xd_x[k], ym_x, dt,
+            sobs_x, amp_x, xd_x[k], ym_x, dt, add_x,
         )
-        r_y, xm_y, u_y, ua_y, sat_y = chain_step(
+        r_y, xm_y, u_y, ua_y, sat_y = chain_step_add(
             taps_y, buf_y, rs_y, Adm_y, Bdm_y, sref_y, mode_y, cp_y, cs_y, lin_y, pobs_y,
-            sobs_y, amp_y, xd_y[k], ym_y, dt,
+            sobs_y, amp_y, xd_y[k], ym_y, dt, add_y,
         )
         h_x, v_x = actuator_drive(p_act_x, s_act_x, ua_x, dt)
         h_y, v_y = actuator_drive(p_act_y, s_act_y, ua_y, dt)
@@ -188,9 +199,10 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
 class _AxisState:
     """One axis of the runner: its arrays and its noise generator (carried between blocks)."""
 
-    def __init__(self, config: LoopConfig) -> None:
+    def __init__(self, config: LoopConfig, learn: LearnArrays | None = None) -> None:
         self.config = config
-        self.arrays = AxisArrays(ControllerChain(config).arrays, plant_arrays(config))
+        self.arrays = AxisArrays(ControllerChain(config).arrays, plant_arrays(config),
+                                 learn if learn is not None else no_learning())
         self.noise = config.sensor.noise_stream()
         """The axis's sensor noise, carried from block to block."""
 
@@ -206,9 +218,14 @@ class TwoAxisRunner:
     ----------
     config : TwoAxisConfig
         The platform.
+    learning : tuple of LearnArrays, optional
+        The learning input of X and Y (:mod:`piezoscan.learning.dispatch`; default none: the
+        numbers of the platform without learning, bit for bit). Its states are carried from
+        block to block like the others.
     """
 
-    def __init__(self, config: TwoAxisConfig | None = None) -> None:
+    def __init__(self, config: TwoAxisConfig | None = None,
+                 learning: tuple[LearnArrays, LearnArrays] | None = None) -> None:
         self.config = config or TwoAxisConfig()
         cx, cy = self.config.axes
         if cx.sample_rate_hz != cy.sample_rate_hz:
@@ -217,7 +234,8 @@ class TwoAxisRunner:
                 f"({cx.sample_rate_hz:g})"
             )
         self.dt = cx.sample_time
-        self.axes = (_AxisState(cx), _AxisState(cy))
+        lx, ly = learning if learning is not None else (None, None)
+        self.axes = (_AxisState(cx, lx), _AxisState(cy, ly))
         self.samples_done = 0
 
     def run(

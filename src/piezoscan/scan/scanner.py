@@ -122,7 +122,7 @@ def reference_delay(config: LoopConfig) -> float:
 def stage_center(config: LoopConfig) -> float:
     """Half of the axis's static stroke, m: the default scan centre of a unipolar actuator."""
     amp = config.amplifier
-    return 0.5 * (amp.u_min + amp.u_max) * config.stage.dc_gain
+    return 0.5 * (amp.u_min + amp.u_max) * config.stage.total_dc_gain
 
 
 def check_scan_voltage(
@@ -149,8 +149,8 @@ def drive_range(platform: TwoAxisConfig, xd_x: np.ndarray, xd_y: np.ndarray) -> 
     coupling undone. Ranges of parts of a scan combine by their minimum and maximum.
     """
     cx, cy = platform.axes
-    vx = np.asarray(xd_x) / cx.stage.dc_gain
-    vy = np.asarray(xd_y) / cy.stage.dc_gain
+    vx = np.asarray(xd_x) / cx.stage.total_dc_gain
+    vy = np.asarray(xd_y) / cy.stage.total_dc_gain
     drive = np.linalg.inv(platform.coupling_matrix()) @ np.vstack([vx, vy])
     return np.column_stack([drive.min(axis=1), drive.max(axis=1)])
 
@@ -166,11 +166,11 @@ def check_drive_range(
         lo, hi = float(v_lo) - margin, float(v_hi) + margin
         amp = cfg.amplifier
         if lo < amp.u_min or hi > amp.u_max:
-            um_per_v = cfg.stage.dc_gain / M_PER_UM
+            um_per_v = cfg.stage.total_dc_gain / M_PER_UM
             raise ValueError(
                 f"the scan needs {lo:.1f} to {hi:.1f} V on {name} (position "
-                f"{v_lo * cfg.stage.dc_gain / M_PER_UM:.2f}-"
-                f"{v_hi * cfg.stage.dc_gain / M_PER_UM:.2f} "
+                f"{v_lo * cfg.stage.total_dc_gain / M_PER_UM:.2f}-"
+                f"{v_hi * cfg.stage.total_dc_gain / M_PER_UM:.2f} "
                 f"µm at {um_per_v:.4f} µm/V, hysteresis margin {margin:.1f} V) but "
                 f"the amplifier gives {amp.u_min:g} to {amp.u_max:g} V: reduce size_um or move "
                 "center_um"
