@@ -11,25 +11,45 @@ model to the estimate.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from scipy import ndimage, signal
 
 from ..stage import StageParams, modal_coefficients
 from .data import Record
 
 
-def zoh_frf(f_hz: np.ndarray, wn: float, zeta: float, gain: float, sample_time: float,
-            delay: float = 0.0):
+def zoh_frf(f_hz: np.ndarray, wn, zeta, gain, sample_time: float, delay: float = 0.0):
     """FRF of the ZOH-discretised eq (10) at frequencies ``f_hz`` (x[k] before the update).
 
-    ``delay`` (s) multiplies it by exp(-j 2 pi f delay): a latency of the measurement.
+    One mode, or several: ``wn`` (rad/s), ``zeta`` and ``gain`` (m/V) may be sequences of one
+    length, and the FRF is the sum of the modes' (the axis displacement is the sum of the
+    modes' displacements, all driven by the same v). ``delay`` (s) multiplies it by
+    exp(-j 2 pi f delay): a latency of the measurement.
     """
-    Ad, Bd = StageParams(**modal_coefficients(wn, zeta, gain)).discretize(sample_time)
+    wn, zeta, gain = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (wn, zeta, gain))
+    if not wn.ndim == 1 or not wn.shape == zeta.shape == gain.shape:
+        raise ValueError(f"wn, zeta and gain must be numbers or sequences of one length, got "
+                         f"shapes {wn.shape}, {zeta.shape}, {gain.shape}")
+    modes = [StageParams(**modal_coefficients(*m)) for m in zip(wn, zeta, gain, strict=True)]
+    return _modes_frf(f_hz, modes, sample_time, delay)
+
+
+def stage_frf(f_hz: np.ndarray, stage: StageParams, sample_time: float, delay: float = 0.0):
+    """FRF from v to x of ``stage`` (all its modes), ZOH-discretised, with a ``delay`` (s)."""
+    return _modes_frf(f_hz, stage.modes, sample_time, delay)
+
+
+def _modes_frf(f_hz, modes, sample_time: float, delay: float) -> np.ndarray:
+    """Sum over single-mode StageParams of C (zI - Ad)^-1 Bd[:, 0], times the delay term."""
     f = np.asarray(f_hz)
     z = np.exp(2j * np.pi * f * sample_time)
-    det = (z - Ad[0, 0]) * (z - Ad[1, 1]) - Ad[0, 1] * Ad[1, 0]
-    h = ((z - Ad[1, 1]) * Bd[0, 0] + Ad[0, 1] * Bd[1, 0]) / det
+    h = np.zeros(z.shape, dtype=complex)
+    for mode in modes:
+        Ad, Bd = mode.discretize(sample_time)
+        det = (z - Ad[0, 0]) * (z - Ad[1, 1]) - Ad[0, 1] * Ad[1, 0]
+        h += ((z - Ad[1, 1]) * Bd[0, 0] + Ad[0, 1] * Bd[1, 0]) / det
     return h if delay == 0.0 else h * np.exp(-2j * np.pi * f * delay)
 
 
@@ -98,12 +118,14 @@ def estimate_frf(
     return f, H, np.nan_to_num(coh), Puu
 
 
-def half_power(f: np.ndarray, mag: np.ndarray) -> tuple[float, float, float]:
+def half_power(f: np.ndarray, mag: np.ndarray, peak: int | None = None
+               ) -> tuple[float, float, float]:
     """(peak frequency, lower, upper half-power frequency) of a resonance in ``|H|`` (Hz).
 
-    The crossings of peak / sqrt(2) are interpolated linearly.
+    The resonance is at index ``peak`` (default: the maximum of ``mag``); the crossings of
+    peak / sqrt(2) on either side are interpolated linearly.
     """
-    i = int(np.argmax(mag))
+    i = int(np.argmax(mag)) if peak is None else int(peak)
     level = mag[i] / math.sqrt(2.0)
     j = i
     while j > 0 and mag[j] > level:
@@ -116,3 +138,58 @@ def half_power(f: np.ndarray, mag: np.ndarray) -> tuple[float, float, float]:
     f1 = f[j] + (level - mag[j]) * (f[j + 1] - f[j]) / (mag[j + 1] - mag[j])
     f2 = f[k - 1] + (level - mag[k - 1]) * (f[k] - f[k - 1]) / (mag[k] - mag[k - 1])
     return float(f[i]), float(f1), float(f2)
+
+
+@dataclass(frozen=True)
+class Resonances:
+    """The peaks :func:`find_resonances` picks in ``|H|``, sorted by frequency.
+
+    Attributes
+    ----------
+    index : ndarray of int
+        Index of each peak into the frequencies searched.
+    frequency_hz : ndarray
+        Frequency of each peak, Hz.
+    prominence_db : ndarray
+        Height of each peak over the higher of its two neighbouring floors, dB.
+    """
+
+    index: np.ndarray
+    frequency_hz: np.ndarray
+    prominence_db: np.ndarray
+
+
+PEAK_PROMINENCE_DB = 6.0
+"""Least height of a resonance over its neighbouring floors, dB (twice the 3 dB of the
+half-power band, so that each picked peak has its half-power crossings on both sides)."""
+PEAK_SEPARATION_BINS = 4
+"""Least distance of two resonances, frequency bins."""
+PEAK_SMOOTHING_BINS = 3
+"""Width of the moving average of the magnitude in dB the peaks are picked on, bins."""
+
+
+def find_resonances(f: np.ndarray, H: np.ndarray, *,
+                    prominence_db: float = PEAK_PROMINENCE_DB,
+                    separation_bins: int = PEAK_SEPARATION_BINS,
+                    smoothing_bins: int = PEAK_SMOOTHING_BINS) -> Resonances:
+    """Resonances of an FRF by peak picking: the rule of the multi-mode fit's first guess.
+
+    ``20 log10 |H|`` is smoothed by a centred moving average of ``smoothing_bins`` bins; its
+    local maxima at least ``separation_bins`` bins apart (the higher kept) whose prominence
+    (:func:`scipy.signal.find_peaks`: the height over the higher of the two lowest points on
+    either side, up to a higher peak or the end of the data) is at least ``prominence_db``
+    are the resonances, each placed at the largest unsmoothed ``|H|`` within the smoothing
+    window. Pass only the frequencies to trust (excited, coherent): a peak at the end of the
+    data has no floor beyond it and is not picked.
+    """
+    mag = np.abs(np.asarray(H))
+    db = 20.0 * np.log10(np.maximum(mag, np.finfo(float).tiny))
+    smooth = ndimage.uniform_filter1d(db, int(smoothing_bins), mode="nearest")
+    peaks, props = signal.find_peaks(smooth, prominence=float(prominence_db),
+                                     distance=int(separation_bins))
+    half = int(smoothing_bins) // 2
+    lows = np.maximum(peaks - half, 0)
+    index = np.array([lo + int(np.argmax(mag[lo: p + half + 1]))
+                      for lo, p in zip(lows, peaks, strict=True)], dtype=int)
+    return Resonances(index, np.asarray(f, dtype=float)[index],
+                      np.asarray(props["prominences"], dtype=float))

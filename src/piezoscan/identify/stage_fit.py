@@ -38,22 +38,36 @@ from ..hysteresis import BoucWenParams, actuator_displacement, simulate_hysteres
 from ..io.model_file import STAGE_UNITS as EQ41_UNITS
 from ..stage import StageParams, modal_coefficients
 from .data import Record, validate
-from .frf import delay_guess, estimate_frf, half_power, period_samples, zoh_frf
+from .frf import (
+    PEAK_PROMINENCE_DB,
+    delay_guess,
+    estimate_frf,
+    half_power,
+    period_samples,
+    zoh_frf,
+)
+from .frf_modes import (
+    DELAY_BOUNDS,
+    MAX_HALF_POWER_DISAGREEMENT,
+    MAX_RELATIVE_RESIDUAL,
+    check_modes,
+    frf_warnings,
+    least_squares_covariance,
+    modes_guess,
+    modes_least_squares,
+    multi_mode_guess,
+    sort_modes,
+)
 
-__all__ = ["STAGE_NAMES", "STAGE_UNITS", "StageFit", "delay_guess", "estimate_frf", "fit_frf",
-           "fit_step", "half_power", "log_decrement", "period_samples", "stage_input",
+__all__ = ["DELAY_BOUNDS", "MAX_HALF_POWER_DISAGREEMENT", "MAX_RELATIVE_RESIDUAL", "STAGE_NAMES",
+           "STAGE_UNITS", "StageFit", "delay_guess", "estimate_frf", "fit_frf", "fit_step",
+           "half_power", "log_decrement", "parameter_names", "period_samples", "stage_input",
            "step_response", "zoh_frf"]
 
 STAGE_NAMES = ("wn", "zeta", "gain")
 """Modal parameters, in the order of the matrices of a :class:`StageFit`."""
 STAGE_UNITS = {"wn": "rad/s", "zeta": "1", "gain": "m/V", **EQ41_UNITS}
 """SI unit of the modal parameters and of the coefficients of eq (41) (the model file's)."""
-MAX_RELATIVE_RESIDUAL = 0.05
-"""RMS relative FRF error (or step residual over the step) above which a fit is flagged."""
-MAX_HALF_POWER_DISAGREEMENT = 0.15
-"""Relative difference of the fitted and the half-power damping above which a fit is flagged."""
-DELAY_BOUNDS = (-2.0, 100.0)
-"""Range of a fitted delay, samples (slightly negative allowed, so 0 is not at a bound)."""
 
 
 @dataclass
@@ -63,21 +77,27 @@ class StageFit:
     Attributes
     ----------
     params : StageParams
-        Identified axis in the form of eq (41) (b1 taken from the base model).
+        Identified axis in the form of eq (41) (b1 taken from the base model), with its
+        further modes (``extra_modes``) when several were fitted.
     method : {"step", "frf"}
         What the fit used.
     wn, zeta, gain : float
-        Natural frequency (rad/s), damping ratio, DC gain (m/V).
+        Natural frequency (rad/s), damping ratio, DC gain (m/V) of the dominant mode.
     std_errors : dict
-        Standard errors of wn, zeta, gain and of a0, a1, b0 (s^2 (J^T J)^-1, mapped).
+        Standard errors of wn, zeta, gain and of a0, a1, b0 (s^2 (J^T J)^-1, mapped); of
+        the further modes under ``wn_2``, ``zeta_2``, ... (:func:`parameter_names`); of the
+        delay, s, when it was fitted.
     correlation : ndarray
-        3 x 3 correlation of (wn, zeta, gain).
+        Correlation of (wn, zeta, gain) (3 x 3; 3 n x 3 n for n modes, in the order of
+        :func:`parameter_names`).
     poorly_determined : list of str
         Parameters with relative standard error > 10 % or |correlation| > 0.95.
     rmse : float
         Step: residual RMS, m. FRF: RMS of the complex relative error of the FRF.
     first_guess : dict
-        Step: the log-decrement guess. FRF: the half-power-bandwidth estimate.
+        Step: the log-decrement guess. FRF: the first guess and the half-power estimates
+        (several modes: each mode's, suffixed like the standard errors, read after the other
+        fitted modes are taken from the measured FRF; and ``peaks_found``).
     curves : dict
         Arrays for plots (step: t, x, x_fit; FRF: f, H, H_fit, coherence, used).
     delay : float
@@ -86,6 +106,9 @@ class StageFit:
         Whether the delay was fitted (else fixed at a given value).
     warnings : list of str
         Why the model may not fit the data (large residual, half-power check disagrees).
+    modes : list of dict
+        Each mode's ``natural_frequency_hz``, ``wn``, ``zeta``, ``gain`` and their standard
+        errors (``wn_std``, ...), the dominant mode first, then by frequency.
     """
 
     params: StageParams
@@ -104,6 +127,7 @@ class StageFit:
     delay_fitted: bool = False
     warnings: list = field(default_factory=list)
     delay_correlation: dict = field(default_factory=dict)
+    modes: list = field(default_factory=list)
 
     @property
     def natural_frequency_hz(self) -> float:
@@ -117,7 +141,7 @@ class StageFit:
             ("rmse_m" if self.method == "step" else "rms_relative_error"): self.rmse,
             "n_samples": self.record.n,
             "std_errors": {k: float(v) for k, v in self.std_errors.items()},
-            "parameters": list(STAGE_NAMES),
+            "parameters": parameter_names(max(1, len(self.modes))),
             "correlation": [[float(c) for c in row] for row in self.correlation],
             "poorly_determined": list(self.poorly_determined),
             "first_guess": {k: float(v) for k, v in self.first_guess.items()},
@@ -126,6 +150,7 @@ class StageFit:
             "delay_fitted": self.delay_fitted,
             "delay_correlation": dict(self.delay_correlation),
             "warnings": list(self.warnings),
+            **({"modes": [dict(m) for m in self.modes]} if len(self.modes) > 1 else {}),
         }
 
 
@@ -166,53 +191,60 @@ def step_response(t: np.ndarray, wn: float, zeta: float) -> np.ndarray:
     return 1.0 - e * (np.cos(wd * t) + zeta / math.sqrt(1.0 - zeta * zeta) * np.sin(wd * t))
 
 
-def _covariance(sol, n_par: int) -> tuple[np.ndarray, float]:
-    """s^2 (J^T J)^-1 of a least-squares solution, and s^2."""
-    J = sol.jac
-    r = sol.fun
-    s2 = float(np.dot(r, r)) / max(1, r.shape[0] - n_par)
-    return np.linalg.pinv(J.T @ J) * s2, s2
+def parameter_names(n_modes: int) -> list[str]:
+    """Names of the fitted modal parameters: wn, zeta, gain (the dominant mode), then wn_2,
+    zeta_2, gain_2, ... for the further modes."""
+    return [k + ("" if m == 0 else f"_{m + 1}") for m in range(n_modes) for k in STAGE_NAMES]
 
 
-def _finish(method, rec, wn, zeta, gain, cov_all, b1, rmse, guess, curves) -> StageFit:
-    """The fit of modal values: standard errors, correlations, flags (a 4th row: the delay)."""
-    if not all(math.isfinite(v) for v in (wn, zeta, gain, rmse)) \
+def _finish(method, rec, values, cov_all, b1, rmse, guess, curves) -> StageFit:
+    """The fit of modal values (n_modes x 3): standard errors, correlations, flags (a last
+    row of the covariance: the delay)."""
+    values = np.atleast_2d(np.asarray(values, dtype=float))
+    n_modes, p = values.shape[0], 3 * values.shape[0]
+    if not np.all(np.isfinite(values)) or not math.isfinite(rmse) \
             or not np.all(np.isfinite(cov_all)):
         raise ValueError(f"the {method} fit did not converge to finite values: the record does "
                          "not look like a second-order stage response")
+    names = parameter_names(n_modes)
     d_all = np.sqrt(np.clip(np.diag(cov_all), 0.0, None))
+    std = d_all[:p]
     d_all = np.where(d_all > 0, d_all, 1.0)
     corr_all = np.clip(cov_all / np.outer(d_all, d_all), -1.0, 1.0)
-    cov_modal = cov_all[:3, :3]
-    std = np.sqrt(np.clip(np.diag(cov_modal), 0.0, None))
-    corr = corr_all[:3, :3].copy()
-    np.fill_diagonal(corr, 1.0)
-    # a0 = wn^2, a1 = 2 zeta wn, b0 = gain wn^2: linearised map of the covariance.
-    T = np.array([[2 * wn, 0.0, 0.0], [2 * zeta, 2 * wn, 0.0], [2 * gain * wn, 0.0, wn * wn]])
-    cov_a = T @ cov_modal @ T.T
-    std_a = np.sqrt(np.clip(np.diag(cov_a), 0.0, None))
-    values = {"wn": wn, "zeta": zeta, "gain": gain}
-    errors = {k: float(std[i]) for i, k in enumerate(STAGE_NAMES)}
-    errors.update({k: float(std_a[i]) for i, k in enumerate(("a0", "a1", "b0"))})
+    np.fill_diagonal(corr_all, 1.0)
+    errors, modes = {}, []
+    for m, (wn, zeta, gain) in enumerate(values):
+        # a0 = wn^2, a1 = 2 zeta wn, b0 = gain wn^2: linearised map of the covariance.
+        T = np.array([[2 * wn, 0.0, 0.0], [2 * zeta, 2 * wn, 0.0],
+                      [2 * gain * wn, 0.0, wn * wn]])
+        block = slice(3 * m, 3 * m + 3)
+        std_a = np.sqrt(np.clip(np.diag(T @ cov_all[block, block] @ T.T), 0.0, None))
+        sfx = names[3 * m][2:]
+        own = dict(zip(STAGE_NAMES + ("a0", "a1", "b0"), np.concatenate([std[block], std_a]),
+                       strict=True))
+        errors.update({k + sfx: float(v) for k, v in own.items()})
+        modes.append({"natural_frequency_hz": wn / (2 * math.pi), "wn": wn, "zeta": zeta,
+                      "gain": gain, **{f"{k}_std": float(own[k]) for k in STAGE_NAMES}})
+    flat = values.ravel()
     flagged = []
-    for i, k in enumerate(STAGE_NAMES):
+    for i in range(p):
         reasons = []
-        if std[i] > 0.1 * abs(values[k]):
-            reasons.append(f"relative std error {100 * std[i] / abs(values[k]):.3g} %")
-        others = [f"{STAGE_NAMES[j]} ({corr[i, j]:+.3f})" for j in range(3)
-                  if j != i and abs(corr[i, j]) > 0.95]
-        if cov_all.shape[0] > 3 and abs(corr_all[i, 3]) > 0.95:
-            others.append(f"delay ({corr_all[i, 3]:+.3f})")
+        if std[i] > 0.1 * abs(flat[i]):
+            reasons.append(f"relative std error {100 * std[i] / abs(flat[i]):.3g} %")
+        others = [f"{(names + ['delay'])[j]} ({corr_all[i, j]:+.3f})"
+                  for j in range(cov_all.shape[0]) if j != i and abs(corr_all[i, j]) > 0.95]
         if others:
             reasons.append("correlated with " + ", ".join(others))
         if reasons:
-            flagged.append(f"{k}: " + "; ".join(reasons))
-    params = StageParams(**modal_coefficients(wn, zeta, gain), b1=b1)
-    fit = StageFit(params, method, wn, zeta, gain, errors, corr, flagged, rmse, guess, rec,
-                   curves)
-    if cov_all.shape[0] > 3:
-        fit.std_errors["delay"] = float(math.sqrt(max(cov_all[3, 3], 0.0)))
-        fit.delay_correlation = {k: float(corr_all[i, 3]) for i, k in enumerate(STAGE_NAMES)}
+            flagged.append(f"{names[i]}: " + "; ".join(reasons))
+    each = [StageParams(**modal_coefficients(*v), b1=b1 if m == 0 else 0.0)
+            for m, v in enumerate(values)]
+    params = each[0] if n_modes == 1 else StageParams.from_modes(each)
+    fit = StageFit(params, method, *values[0], errors, corr_all[:p, :p], flagged, rmse, guess,
+                   rec, curves, modes=modes)
+    if cov_all.shape[0] > p:
+        fit.std_errors["delay"] = float(math.sqrt(max(cov_all[p, p], 0.0)))
+        fit.delay_correlation = {k: float(corr_all[i, p]) for i, k in enumerate(names)}
     return fit
 
 
@@ -318,13 +350,13 @@ def fit_step(rec: Record, b1: float = StageParams().b1) -> StageFit:
     if g0 < 0:
         lo[2], hi[2] = -np.inf, np.inf
     sol = least_squares(res, q0, bounds=(lo, hi), x_scale="jac", xtol=1e-12, ftol=1e-12)
-    cov_q, _ = _covariance(sol, 4)
+    cov_q = least_squares_covariance(sol)
     cov = cov_q[:3, :3] * np.outer(scale[:3], scale[:3])
     wn, zeta, gain = (sol.x[:3] * scale[:3]).tolist()
     x_fit = np.concatenate([np.full(k0, sol.x[3] * scale[3]), model(sol.x)])
     rmse = float(np.sqrt(np.mean((x_fit[k0:] - x) ** 2)))
     curves = {"t": rec.t, "x": rec.x, "x_fit": x_fit, "step_index": k0}
-    return _finish("step", rec, wn, zeta, gain, cov, b1, rmse, guess, curves)
+    return _finish("step", rec, [[wn, zeta, gain]], cov, b1, rmse, guess, curves)
 
 
 def fit_frf(
@@ -336,15 +368,19 @@ def fit_frf(
     band: tuple[float, float] | None = None,
     period: int | None = None,
     delay: float | None = None,
+    modes: int | str = 1,
+    prominence_db: float = PEAK_PROMINENCE_DB,
 ) -> StageFit:
-    """Fit (wn, zeta, gain) and a measurement delay to the FRF of a chirp or multisine record.
+    """Fit each mode's (wn, zeta, gain) and a measurement delay to the FRF of a record.
 
     Parameters
     ----------
     rec : Record
-        Broadband input (V, or v from :func:`stage_input`) and displacement (m).
+        Broadband input (V, or v from :func:`stage_input`) and displacement (m): a chirp or
+        a multisine.
     b1 : float
-        Disturbance gain kept in the returned :class:`StageParams` (not identified).
+        Disturbance gain kept in the returned :class:`StageParams` (not identified; the
+        further modes get 0: the disturbance enters through the dominant mode).
     nperseg : int, optional
         Welch segment length (default: one period of a periodic input, else about 3 Hz
         resolution; see :func:`estimate_frf`).
@@ -358,20 +394,55 @@ def fit_frf(
     delay : float, optional
         Latency of the measurement, s (>= 0, e.g. the sensor's known delay), fixed in the fit;
         default: fitted along with the modal parameters.
+    modes : int or "auto"
+        Modes to fit (1 to ``MAX_MODES``), or ``"auto"``: as many as the peak-picking rule
+        finds (:func:`~piezoscan.identify.frf.find_resonances`). One mode is guessed from the
+        half-power band of the largest peak; several from the most prominent peaks
+        (:func:`~piezoscan.identify.frf_modes.modes_guess`), then fitted together
+        (:func:`~piezoscan.identify.frf_modes.modes_least_squares`). The modes are sorted by
+        frequency; the dominant one (the fields a0..b1 of the returned stage, and
+        :attr:`StageFit.wn`, ``zeta``, ``gain``) is the lowest.
+    prominence_db : float
+        Least prominence of a peak for several modes, dB.
 
     Returns
     -------
     StageFit
-        With :attr:`StageFit.warnings` when the residual is large or the half-power check
-        disagrees with the fitted damping.
+        With :attr:`StageFit.modes` (each mode's values and standard errors) and
+        :attr:`StageFit.warnings` when the residual is large or a half-power check disagrees
+        with a fitted damping.
     """
     validate(rec)
+    n_modes = check_modes("modes", modes)
     if float(np.ptp(rec.u)) == 0.0:
         raise ValueError("the voltage is constant: no frequency response to estimate")
     dt = rec.sample_time
     if delay is not None and not 0.0 <= delay <= DELAY_BOUNDS[1] * dt:
         raise ValueError(f"delay = {delay!r} s is outside [0, {DELAY_BOUNDS[1] * dt:g}] s "
                          f"({DELAY_BOUNDS[1]:g} samples)")
+    f, H, coh, Puu, used = _frf_points(rec, nperseg, min_coherence, band, period)
+    fu, Hu = f[used], H[used]
+    if n_modes == 1:
+        guess = _frf_guess(fu, Hu, dt, delay)
+        start, d0 = [[guess["wn"], guess["zeta"], guess["gain"]]], guess.get("delay_samples")
+    else:
+        first = modes_guess(fu, Hu, dt, n_modes, delay, prominence_db)
+        start, d0 = first["modes"], first["delay_samples"]
+    values, tau, cov, rmse = modes_least_squares(fu, Hu, dt, start, delay, d0 or 0.0)
+    if n_modes != 1:
+        values, cov = sort_modes(values, cov)
+        guess = multi_mode_guess(first, fu, Hu, dt, values, tau)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        h_fit = zoh_frf(np.where(f > 0, f, 1e-9), *values.T, dt, tau)
+    curves = {"f": f, "H": H, "H_fit": h_fit, "coherence": coh, "used": used, "Puu": Puu}
+    fit = _finish("frf", rec, values, cov, b1, rmse, guess, curves)
+    fit.delay, fit.delay_fitted = tau, delay is None
+    fit.warnings = frf_warnings(fit, fu)
+    return fit
+
+
+def _frf_points(rec, nperseg, min_coherence, band, period):
+    """The H1 estimate and the frequencies to fit: excited, coherent, in the band."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         f, H, coh, Puu = estimate_frf(rec, nperseg, period)
     excited = Puu > 1e-2 * Puu[1:].max()
@@ -383,18 +454,7 @@ def fit_frf(
             f"only {int(used.sum())} frequencies are excited with coherence >= {min_coherence:g}: "
             "use a longer or stronger chirp/multisine"
         )
-    fu, Hu = f[used], H[used]
-    guess = _frf_guess(fu, Hu, dt, delay)
-    q, cov, rmse = _frf_least_squares(fu, Hu, dt, guess, delay)
-    wn, zeta, gain = (q[:3] * np.array([guess["wn"], guess["zeta"], guess["gain"]])).tolist()
-    tau = q[3] * dt if delay is None else float(delay)
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        h_fit = zoh_frf(np.where(f > 0, f, 1e-9), wn, zeta, gain, dt, tau)
-    curves = {"f": f, "H": H, "H_fit": h_fit, "coherence": coh, "used": used, "Puu": Puu}
-    fit = _finish("frf", rec, wn, zeta, gain, cov, b1, rmse, guess, curves)
-    fit.delay, fit.delay_fitted = tau, delay is None
-    fit.warnings = _frf_warnings(fit, fu)
-    return fit
+    return f, H, coh, Puu, used
 
 
 def _frf_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, delay: float | None) -> dict:
@@ -415,55 +475,3 @@ def _frf_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, delay: float | None) -
         guess["delay_samples"] = float(np.clip(tau / dt, lo + 0.5, hi - 0.5)) \
             if math.isfinite(tau) else 0.0
     return guess
-
-
-def _frf_least_squares(fu, Hu, dt, guess, delay):
-    """Least squares on the relative complex error: (q, covariance of the values, rms)."""
-    scale = np.array([guess["wn"], guess["zeta"], guess["gain"]])
-    w = 1.0 / np.abs(Hu)
-    fit_delay = delay is None
-
-    def res(q):
-        wn, zeta, gain = q[:3] * scale
-        tau = q[3] * dt if fit_delay else delay
-        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            e = (zoh_frf(fu, wn, zeta, gain, dt, tau) - Hu) * w
-        return np.concatenate([e.real, e.imag])
-
-    z = guess["zeta"]
-    lo = [0.5, 1e-4 / z, 1e-3]
-    hi = [2.0, 0.99 / z, 1e3]
-    q0 = [1.0, 1.0, 1.0]
-    if fit_delay:
-        lo, hi, q0 = lo + [DELAY_BOUNDS[0]], hi + [DELAY_BOUNDS[1]], q0 + [guess["delay_samples"]]
-    sol = least_squares(res, np.array(q0), bounds=(np.array(lo), np.array(hi)), x_scale="jac",
-                        xtol=1e-12, ftol=1e-12)
-    cov_q, _ = _covariance(sol, len(q0))
-    sc = np.concatenate([scale, [dt]]) if fit_delay else scale
-    cov = cov_q * np.outer(sc, sc)
-    n = fu.shape[0]
-    rmse = float(np.sqrt(np.mean(np.abs(sol.fun[:n] + 1j * sol.fun[n:]) ** 2)))
-    return np.concatenate([sol.x, [0.0]]) if not fit_delay else sol.x, cov, rmse
-
-
-def _frf_warnings(fit: StageFit, fu: np.ndarray) -> list[str]:
-    """Why the fitted model may not describe the FRF: the residual, the half-power check."""
-    out = []
-    if fit.rmse > MAX_RELATIVE_RESIDUAL:
-        out.append(f"the model does not fit the FRF: RMS relative error {100 * fit.rmse:.3g} % "
-                   f"(> {100 * MAX_RELATIVE_RESIDUAL:g} %): a second mode, a latency the "
-                   "model lacks, or a noisy estimate")
-    g = fit.first_guess
-    z_hp = g["zeta_half_power"]
-    diff = fit.zeta / z_hp - 1.0
-    if abs(diff) > MAX_HALF_POWER_DISAGREEMENT:
-        lines = int(np.count_nonzero((fu >= g["f_half_power_low_hz"])
-                                     & (fu <= g["f_half_power_high_hz"])))
-        why = (f"; the half-power band holds only {lines} frequencies: use a finer resolution"
-               if lines < 5 else "")
-        out.append(f"the half-power check disagrees: zeta {fit.zeta:.4g} fitted, {z_hp:.4g} from "
-                   f"the half-power bandwidth ({100 * diff:+.3g} %){why}")
-    if fit.delay_fitted and fit.delay < -0.5 * fit.record.sample_time:
-        out.append(f"the fitted delay is negative ({fit.delay / fit.record.sample_time:.3g} "
-                   "samples): the displacement leads the voltage (misaligned columns?)")
-    return out
