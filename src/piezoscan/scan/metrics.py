@@ -229,6 +229,48 @@ def _pitch_autocorrelation(a: np.ndarray) -> float:
     return _dtft_peak(power / (r0 * n), 2 * n, k, weight=lambda lag: n / (n - lag))
 
 
+def line_errors(result: ScanResult) -> dict:
+    """The learning curve of a scan: RMS X position error per line, and how it settles.
+
+    Lines are numbered from the first image line (0); the settling and learning lines before
+    it are negative. A raster line is a trace and a retrace (its RMS is over both passes), a
+    serpentine line one pass. The converged error is the median of the last 10 % of the
+    lines (at least one); the lines to converge count from the first line run (1) to the
+    first line whose RMS is within 10 % of the converged error.
+
+    Returns
+    -------
+    dict
+        ``line`` (numbers), ``rms_nm`` (per line), ``trace_rms_nm`` and ``retrace_rms_nm``
+        (raster), ``converged_rms_nm``, ``lines_to_converge``, ``image_rms_after_nm`` (the
+        RMS over the image lines from the first converged one on, or from line 0 if that
+        comes earlier).
+    """
+    sc = result.scan
+    if result.pass_rms_x is None or sc.pattern == "lissajous":
+        return {}
+    per_line = 2 if sc.pattern == "raster" else 1
+    n_lines = sc.settle_lines + sc.lines
+    ms = np.full(n_lines * per_line, np.nan)
+    k = min(ms.shape[0], result.pass_rms_x.shape[0])
+    ms[:k] = result.pass_rms_x[:k] ** 2
+    ms = ms.reshape(n_lines, per_line)
+    rms = np.sqrt(np.nanmean(ms, axis=1)) / M_PER_NM
+    out: dict = {"line": list(range(-sc.settle_lines, sc.lines)), "rms_nm": rms.tolist()}
+    if per_line == 2:
+        out["trace_rms_nm"] = (np.sqrt(ms[:, 0]) / M_PER_NM).tolist()
+        out["retrace_rms_nm"] = (np.sqrt(ms[:, 1]) / M_PER_NM).tolist()
+    tail = max(1, int(round(0.1 * n_lines)))
+    conv = float(np.nanmedian(rms[-tail:]))
+    within = np.flatnonzero(rms <= 1.1 * conv)
+    first = int(within[0]) if within.size else n_lines - 1
+    out["converged_rms_nm"] = conv
+    out["lines_to_converge"] = first + 1
+    start = max(first, sc.settle_lines)
+    out["image_rms_after_nm"] = float(np.sqrt(np.nanmean(rms[start:] ** 2)))
+    return out
+
+
 def trace_retrace_mismatch(result: ScanResult) -> dict[str, float]:
     """Shift (pixels, nm) and RMS difference (nm) between the trace and retrace images."""
     if "retrace" not in result.images:
@@ -321,6 +363,8 @@ def summary(result: ScanResult, pitch_um: float | None = None) -> dict:
     mm = trace_retrace_mismatch(result)
     if mm:
         out["trace_retrace"] = mm
+    if result.learning != "none":
+        out["learning"] = {"mode": result.learning, **line_errors(result)}
     return out
 
 
@@ -328,6 +372,7 @@ __all__ = [
     "distortion",
     "grating_pitch",
     "image_shift",
+    "line_errors",
     "line_shifts",
     "rms_height_error",
     "summary",

@@ -29,13 +29,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
 from ..control import PAPER_GAINS, FeedforwardParams
 from ..control.registry import CONTROLLER_NAMES
-from ..loop import N_OUT, SIGNAL_COLUMNS, LoopConfig, open_loop_gain
+from ..learning.config import LearningParams, as_learning
+from ..loop import N_OUT, LoopConfig, open_loop_gain
 from ..shaping import mean_delay_samples
 from ..units import M_PER_UM
 from ..validation import (
@@ -45,8 +46,9 @@ from ..validation import (
     check_range,
     check_sample_count,
 )
-from .imaging import SIZE_UM, HeightMap, ImageAccumulator, grating
+from .imaging import SIZE_UM, HeightMap, grating
 from .platform import TwoAxisConfig, TwoAxisRunner, default_y_axis
+from .tally import ScanResult, ScanTally
 from .trajectories import ScanParams
 
 CONTROLLERS = CONTROLLER_NAMES
@@ -179,76 +181,6 @@ def check_drive_range(
     return needs[0], needs[1]
 
 
-@dataclass
-class ScanResult:
-    """Images and error maps of a scan (SI: m).
-
-    Attributes
-    ----------
-    scan : ScanParams
-        The scan.
-    platform : TwoAxisConfig
-        The platform that ran it.
-    pixels : int
-        Pixels per line.
-    center : tuple of float
-        Scan centre, m.
-    pixel_delay : tuple of float
-        Pixel clock delay of X and Y, s.
-    images, ideal : dict of str to ndarray
-        Measured and ideal height images per direction ("trace", "retrace"), m, shape
-        (rows, cols), row 0 at the lowest y; NaN where no reading landed.
-    error_x, error_y, error_rms, error_max : dict of str to ndarray
-        Position error maps per direction, m: mean X and Y error, RMS and maximum of the
-        error magnitude, each over the readings of the pixel.
-    counts : dict of str to ndarray
-        Readings per pixel.
-    error_max_xy, error_rms_xy : tuple of float
-        Maximum and RMS position error of X and Y over every acquired reading, m.
-    saturated_samples : tuple of int
-        Samples at which the X and Y amplifiers saturated.
-    n_samples : int
-        Samples simulated (both axes).
-    signals : dict of str to ndarray or None
-        With ``keep_signals``: ``t``, ``xd_x``, ``xd_y`` (desired), ``x``, ``y`` (true),
-        ``ym_x``, ``ym_y`` (measured), ``ua_x``, ``ua_y`` (applied voltages).
-    """
-
-    scan: ScanParams
-    platform: TwoAxisConfig
-    pixels: int
-    center: tuple[float, float]
-    pixel_delay: tuple[float, float]
-    images: dict[str, np.ndarray]
-    ideal: dict[str, np.ndarray]
-    error_x: dict[str, np.ndarray]
-    error_y: dict[str, np.ndarray]
-    error_rms: dict[str, np.ndarray]
-    error_max: dict[str, np.ndarray]
-    counts: dict[str, np.ndarray]
-    error_max_xy: tuple[float, float]
-    error_rms_xy: tuple[float, float]
-    saturated_samples: tuple[int, int]
-    n_samples: int
-    signals: dict[str, np.ndarray] | None = field(default=None, repr=False)
-
-    @property
-    def pixel_size(self) -> tuple[float, float]:
-        """(x, y) size of a pixel, m."""
-        rows, cols = self.scan.image_shape(self.pixels)
-        return self.scan.size / cols, self.scan.size / rows
-
-    @property
-    def directions(self) -> tuple[str, ...]:
-        """Names of the images."""
-        return tuple(self.images)
-
-    @property
-    def controller(self) -> str:
-        """Controller of the X axis."""
-        return self.platform.x.controller
-
-
 def simulate_scan(
     platform: TwoAxisConfig | None = None,
     scan: ScanParams | None = None,
@@ -258,6 +190,7 @@ def simulate_scan(
     chunk_lines: int = 4,
     keep_signals: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    learning: LearningParams | str | None = None,
 ) -> ScanResult:
     """Scan a sample with the two-axis platform and form the images.
 
@@ -281,6 +214,11 @@ def simulate_scan(
         Keep every sample of the main signals in ``result.signals``.
     progress : callable, optional
         Called as ``progress(samples_done, samples_total)`` after each block.
+    learning : LearningParams or str, optional
+        Learning control on the fast axis (:class:`~piezoscan.learning.LearningParams`, or
+        its mode name "none", "ilc", "repetitive"; default none). With learning, the scan
+        runs ``pre_lines`` more settling lines first, learning on them
+        (``result.scan`` is the scan that ran).
 
     Returns
     -------
@@ -296,6 +234,8 @@ def simulate_scan(
     """
     platform = platform or scan_platform()
     scan = scan or ScanParams()
+    learning = as_learning(learning)
+    scan = learning.scan_with_pre_lines(scan)
     pixels = check_int_range("pixels", pixels, 2, 4096)
     chunk_lines = check_int_range("chunk_lines", chunk_lines, 1, 1_000_000)
     delays = _pixel_delays(platform, pixel_delay)
@@ -308,8 +248,8 @@ def simulate_scan(
     dt = 1.0 / platform.sample_rate_hz
     check_drive_range(platform, _scan_drive(platform, scan, center, n, block))
 
-    tally = _ScanTally(scan, sample, pixels, center, delays, n if keep_signals else 0)
-    runner = TwoAxisRunner(platform)
+    tally = ScanTally(scan, sample, pixels, center, delays, n if keep_signals else 0)
+    runner = TwoAxisRunner(platform, learning.arrays(platform, scan))
     buf = (np.zeros((block, N_OUT)), np.zeros((block, N_OUT)))
     for i in range(0, n, block):
         j = min(n, i + block)
@@ -321,7 +261,7 @@ def simulate_scan(
             tally.keep["t"][i:j], tally.keep["xd_x"][i:j], tally.keep["xd_y"][i:j] = t, xd_x, xd_y
         if progress is not None:
             progress(j, n)
-    return tally.result(platform, n)
+    return tally.result(platform, n, learning.mode)
 
 
 def _check_request(platform: TwoAxisConfig, scan: ScanParams, pixels: int,
@@ -398,83 +338,6 @@ def _pixel_delays(platform: TwoAxisConfig, pixel_delay: str | float) -> tuple[fl
         return reference_delay(cx), reference_delay(cy)
     d = check_range("pixel_delay", pixel_delay, 0.0, 1.0)
     return d, d
-
-
-_KEPT = {"x": ("x", "x"), "y": ("y", "x"), "ym_x": ("x", "y"), "ym_y": ("y", "y"),
-         "ua_x": ("x", "u_a"), "ua_y": ("y", "u_a")}
-"""Kept signals: name -> (axis, column of the loop's output)."""
-
-
-class _ScanTally:
-    """What a scan adds up block by block: images, position errors, saturations, signals."""
-
-    def __init__(self, scan: ScanParams, sample: HeightMap, pixels: int,
-                 center: tuple[float, float], delays: tuple[float, float], keep_n: int) -> None:
-        self.scan, self.sample, self.pixels = scan, sample, pixels
-        self.center, self.delays = center, delays
-        rows, cols = scan.image_shape(pixels)
-        self.acc = ImageAccumulator(len(scan.directions), rows, cols)
-        self.emax = [0.0, 0.0]
-        self.esq = [0.0, 0.0]
-        self.n_acq = 0
-        self.sat = [0, 0]
-        self.keep = ({name: np.empty(keep_n) for name in (*_KEPT, "t", "xd_x", "xd_y")}
-                     if keep_n else None)
-
-    def add(self, i: int, t: np.ndarray, ox: np.ndarray, oy: np.ndarray) -> None:
-        """Add the block of samples ``i, i+1, ...`` at times ``t`` (outputs ``ox``, ``oy``)."""
-        scan, col = self.scan, SIGNAL_COLUMNS
-        x_true = ox[:, col["x"]] - self.center[0]
-        y_true = oy[:, col["x"]] - self.center[1]
-        xr, _ = scan.relative(t - self.delays[0])
-        _, yr = scan.relative(t - self.delays[1])
-        image, row, column = scan.pixel_index(t - self.delays[0], xr, yr, self.pixels)
-        acq = image >= 0
-        if np.any(acq):
-            ex = x_true[acq] - xr[acq]
-            ey = y_true[acq] - yr[acq]
-            height = self.sample.sample(x_true[acq], y_true[acq])
-            ideal = self.sample.sample(xr[acq], yr[acq])
-            self.acc.add(image[acq], row[acq], column[acq], height, ideal, ex, ey)
-            for axis, e in enumerate((ex, ey)):
-                self.emax[axis] = max(self.emax[axis], float(np.max(np.abs(e))))
-                self.esq[axis] += float(np.sum(e**2))
-            self.n_acq += int(np.count_nonzero(acq))
-        self.sat[0] += int(np.count_nonzero(ox[:, col["saturated"]]))
-        self.sat[1] += int(np.count_nonzero(oy[:, col["saturated"]]))
-        if self.keep is not None:
-            outs = {"x": ox, "y": oy}
-            for name, (axis, signal) in _KEPT.items():  # t, xd_x, xd_y: by the caller
-                self.keep[name][i:i + t.shape[0]] = outs[axis][:, col[signal]]
-
-    def result(self, platform: TwoAxisConfig, n: int) -> ScanResult:
-        """The :class:`ScanResult` of the samples added."""
-        names = self.scan.directions
-
-        def split(arr: np.ndarray) -> dict[str, np.ndarray]:
-            return {name: arr[k] for k, name in enumerate(names)}
-
-        rms = tuple(math.sqrt(s / self.n_acq) if self.n_acq else math.nan for s in self.esq)
-        acc = self.acc
-        return ScanResult(
-            scan=self.scan,
-            platform=platform,
-            pixels=self.pixels,
-            center=self.center,
-            pixel_delay=self.delays,
-            images=split(acc.mean("height")),
-            ideal=split(acc.mean("ideal")),
-            error_x=split(acc.mean("ex")),
-            error_y=split(acc.mean("ey")),
-            error_rms=split(acc.rms_error()),
-            error_max=split(acc.max_error()),
-            counts=split(acc.counts()),
-            error_max_xy=(self.emax[0], self.emax[1]),
-            error_rms_xy=(rms[0], rms[1]),
-            saturated_samples=(self.sat[0], self.sat[1]),
-            n_samples=n,
-            signals=self.keep,
-        )
 
 
 __all__ = [

@@ -1,0 +1,1 @@
+"""Learning control on repeated scan lines (issue 12)."""

@@ -1,0 +1,78 @@
+"""The learning input of a scan kernel: a mode code, a parameter and a state vector per axis.
+
+Each sample the kernel passes the axis's tracking error ``e = x_m - y`` (m) to
+:func:`learning_step`, which returns the voltage ``u_add`` (V) that
+:func:`piezoscan.chain.chain_step_add` adds to the controller's output:
+
+- mode 0 (``"none"``): nothing (the kernel then adds nothing: the numbers of a scan without
+  learning, bit for bit);
+- mode 1 (``"ilc"``): the stored correction of this sample of the period, and the error
+  stored for the update after the line pair (:func:`piezoscan.learning.ilc.ilc_step`);
+- mode 2 (``"repetitive"``): the plug-in repetitive controller, ``rc_step(p, s, e)`` of
+  :mod:`piezoscan.learning.repetitive`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import NamedTuple
+
+import numpy as np
+
+from .._jit import njit
+from .ilc import ilc_step
+
+LEARNING_MODES = {"none": 0, "ilc": 1, "repetitive": 2}
+"""Learning mode codes of the kernels."""
+NONE_MODE, ILC_MODE, RC_MODE = 0, 1, 2
+
+
+@njit(cache=True, inline="always")
+def _rc_missing(p, s, e):
+    """Stand-in while :mod:`piezoscan.learning.repetitive` has no ``rc_step``: adds nothing."""
+    return 0.0
+
+
+def _find_rc_step():
+    """``rc_step`` of :mod:`piezoscan.learning.repetitive`, or None when it does not exist."""
+    try:
+        module = importlib.import_module(".repetitive", __package__)
+    except ImportError:
+        return None
+    return getattr(module, "rc_step", None)
+
+
+_RC_STEP = _find_rc_step()
+rc_step = _RC_STEP if _RC_STEP is not None else _rc_missing
+REPETITIVE_AVAILABLE = _RC_STEP is not None
+"""Whether the repetitive controller's kernel exists (mode 2 is refused without it)."""
+
+
+class LearnArrays(NamedTuple):
+    """The learning input of one axis of a kernel: mode code, parameters, state."""
+
+    mode: int
+    """Learning mode code (:data:`LEARNING_MODES`)."""
+    p: np.ndarray
+    """Parameters (the layout of the mode's module)."""
+    s: np.ndarray
+    """State (updated in place)."""
+
+
+def no_learning() -> LearnArrays:
+    """The learning input of an axis that does not learn."""
+    return LearnArrays(NONE_MODE, np.zeros(1), np.zeros(1))
+
+
+@njit(cache=True, inline="always")
+def learning_step(mode, p, s, e):
+    """u_add (V) of this sample for tracking error ``e`` (m); states update in place."""
+    if mode == ILC_MODE:
+        return ilc_step(p, s, e)
+    if mode == RC_MODE:
+        return rc_step(p, s, e)
+    return 0.0
+
+
+__all__ = ["LEARNING_MODES", "LearnArrays", "REPETITIVE_AVAILABLE", "learning_step",
+           "no_learning", "rc_step"]

@@ -1,0 +1,102 @@
+"""The linearised closed loop seen by a learning controller: from ``u_add`` to the measurement.
+
+A learning feedforward ``u_add`` (V) is added to the feedback controller's output before the
+linearizer and the amplifier (:func:`piezoscan.chain.chain_step_add`). Around a scan, with
+the amplifier inside its limits and the linearizer cancelling the hysteresis (eq. 8), what
+``u_add`` sees is linear::
+
+    y = Sens(z) X,   X = P(z) (u_add + C(z) y)   =>   T(z) = Sens P / (1 - Sens P C)
+
+with P the stage (eq. 41, exact ZOH of the sample period), Sens the sensor's first-order
+bandwidth and its optional one-sample delay, and C the feedback from the measurement y to the
+controller's output:
+
+- PID: C = -s (KP + KI dt z^-1 / (1 - z^-1) + KD D(z)), s the error scale, D the filtered
+  backward difference (its output limits and anti-windup are not modelled);
+- RMRAC: C = phi1 + phi2 D(z) with the gains frozen at their initial values (eq. 44 for a
+  scan); the robust switching term ks sgn(e_hat) has no linearisation and is left out (it is
+  a bounded disturbance of at most ks volts);
+- open loop: C = 0, T = Sens P.
+
+The blocks and the interconnection are python-control systems (``control.ss``,
+``control.feedback``), discrete with the loop's sample period.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..control.pid import P_ALPHA as PID_ALPHA
+from ..control.pid import P_KD, P_KI, P_KP, P_SCALE
+from ..control.rmrac import P_ALPHA as RMRAC_ALPHA
+from ..control.rmrac import S_PHI1, S_PHI2
+from ..loop import LoopConfig
+
+
+def _derivative_tf(alpha: float, dt: float):
+    """D(z) = (1 - alpha)(1 - z^-1) / (dt (1 - alpha z^-1)): the filtered backward difference."""
+    import control as ct
+
+    return ct.tf([(1.0 - alpha) / dt, -(1.0 - alpha) / dt], [1.0, -alpha], dt)
+
+
+def feedback_tf(config: LoopConfig):
+    """C(z): the controller's output (V) per metre of measurement y, linearised (see above)."""
+    import control as ct
+
+    dt = config.sample_time
+    ctrl = config.make_controller()
+    p, s = ctrl.param_array, ctrl.state
+    if config.controller == "pid":
+        integ = ct.tf([0.0, dt * p[P_KI]], [1.0, -1.0], dt)
+        c = ct.tf([p[P_KP]], [1.0], dt) + integ
+        if p[P_KD] != 0.0:
+            c = c + p[P_KD] * _derivative_tf(p[PID_ALPHA], dt)
+        return -p[P_SCALE] * c
+    if config.controller == "rmrac":
+        return (ct.tf([s[S_PHI1]], [1.0], dt)
+                + s[S_PHI2] * _derivative_tf(p[RMRAC_ALPHA], dt))
+    return ct.tf([0.0], [1.0], dt)
+
+
+def sensor_tf(config: LoopConfig):
+    """Sens(z): the sensor's first-order bandwidth and its optional one-sample delay."""
+    import control as ct
+
+    dt = config.sample_time
+    alpha, _, _, _, delay = config.sensor.as_array(dt)
+    num = [1.0 - alpha, 0.0] if delay <= 0.0 else [0.0, 1.0 - alpha]
+    return ct.tf(num, [1.0, -alpha], dt)
+
+
+def stage_ss(config: LoopConfig):
+    """P(z): the stage (eq. 41, every mode) from its drive v (V) to X (m), exact ZOH."""
+    import control as ct
+
+    A, B, C, D = config.stage.matrices()
+    B, D = np.asarray(B)[:, :1], np.asarray(D)[:, :1]
+    return ct.c2d(ct.ss(A, B, C, D), config.sample_time, method="zoh")
+
+
+def closed_loop(config: LoopConfig):
+    """T(z) from ``u_add`` (V) to the measured displacement y (m), a discrete ``control`` system.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> T = closed_loop(LoopConfig(controller="pid"))
+    >>> gain = abs(T(np.exp(1j * 2 * np.pi * 10.0 * T.dt)))   # m/V at 10 Hz
+    """
+    import control as ct
+
+    forward = ct.series(stage_ss(config), sensor_tf(config))
+    return ct.feedback(forward, feedback_tf(config), sign=+1)
+
+
+def frequency_response(system, n_fft: int, dt: float) -> np.ndarray:
+    """The response of a discrete ``system`` at the ``n_fft`` DFT frequencies k / (n_fft dt)."""
+    z = np.exp(2j * np.pi * np.arange(n_fft) / n_fft)
+    return np.asarray(system(z), dtype=complex).reshape(n_fft)
+
+
+__all__ = ["closed_loop", "feedback_tf", "frequency_response", "sensor_tf", "stage_ss"]
