@@ -42,7 +42,7 @@ def test_per_sample_kernels_take_the_fields_of_the_records_in_their_order():
     chain = tuple(inspect.signature(chain_step.py_func).parameters)
     plant = tuple(inspect.signature(plant_step.py_func).parameters)
     assert chain == (*ControllerArrays._fields, "x_d", "y", "dt")
-    assert plant == (*PlantArrays._fields[:5], "u_a", "f", "dt")
+    assert plant == (*PlantArrays._fields[:7], "u_a", "f", "dt")
 
 
 def test_block_arrays_are_views_into_the_two_packed_vectors():

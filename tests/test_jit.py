@@ -54,7 +54,8 @@ def test_an_index_naming_a_class_since_removed_is_stale_not_an_error(tmp_path):
     shutil.copytree(PACKAGE, tmp_path / "piezoscan",
                     ignore=shutil.ignore_patterns("__pycache__"))
     assert json.loads(_run(_DISPATCH, tmp_path))["misses"] == 1
-    (index,) = (tmp_path / "piezoscan" / "control" / "__pycache__").glob("dispatch.controller_step*.nbi")
+    cache = tmp_path / "piezoscan" / "control" / "__pycache__"
+    (index,) = cache.glob("dispatch.controller_step*.nbi")
     with open(index, "rb") as f:
         version = pickle.load(f)
     # What an older piezoscan's index holds after a record type moved: a reference that no

@@ -29,15 +29,17 @@ _ARGTYPES = [
     _D, _D, _D,  # Adm, Bdm, s_ref
     ctypes.c_int, _D, _D,  # mode, cp, cs
     ctypes.c_int, _D, _D, _D,  # lin_on, p_obs, s_obs, amp_p
-    _D, _D, _D, _D, _D, ctypes.c_int,  # p_act, s_act, Ad, Bd, s_stage, n_modes
+    _D, _D, _D, _D, ctypes.c_int,  # p_act, s_act, p_creep, s_creep, n_creep
+    _D, _D, _D, ctypes.c_int,  # Ad, Bd, s_stage, n_modes
     _D, _D, _D,  # sens_p, s_sens, out
 ]
 
 
 BLOCKS = ("pz_sensor_step", "pz_fir_step", "pz_rmrac_step", "pz_rmrac_report", "pz_pid_step",
           "pz_pid_report", "pz_feedforward_step", "pz_feedforward_report",
-          "pz_stage_position", "pz_second_order_step", "pz_linearize", "pz_amplifier_step", "pz_bouc_wen_step",
-          "pz_actuator_drive")
+          "pz_stage_position", "pz_second_order_step", "pz_linearize", "pz_amplifier_step",
+          "pz_bouc_wen_step",
+          "pz_actuator_drive", "pz_creep_step")
 """The package's C functions the loop calls."""
 
 
@@ -108,6 +110,7 @@ def run_loop(x_d, f, noise, dt, chain, plant, out) -> None:
         n, _ptr(x_d), _ptr(f), _ptr(noise), float(dt), _ptr(c.taps), c.taps.shape[0],
         _ptr(c.shaper_buf), float(c.r_scale), _ptr(c.Adm), _ptr(c.Bdm), _ptr(c.s_ref),
         int(c.mode), _ptr(c.cp), _ptr(c.cs), int(bool(c.lin_on)), _ptr(c.p_obs), _ptr(c.s_obs),
-        _ptr(c.amp_p), _ptr(p.p_act), _ptr(p.s_act), _ptr(p.Ad), _ptr(p.Bd), _ptr(p.s_stage),
-        p.Ad.shape[0] // 2,        _ptr(p.sens_p), _ptr(p.s_sens), _ptr(out),
+        _ptr(c.amp_p), _ptr(p.p_act), _ptr(p.s_act), _ptr(p.p_creep), _ptr(p.s_creep),
+        p.s_creep.shape[0], _ptr(p.Ad), _ptr(p.Bd), _ptr(p.s_stage),
+        p.Ad.shape[0] // 2, _ptr(p.sens_p), _ptr(p.s_sens), _ptr(out),
     )

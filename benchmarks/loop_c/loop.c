@@ -32,14 +32,16 @@ int run_loop(long n, const double *x_d, const double *f, const double *noise, do
              const double *taps, long ntaps, double *shaper_buf, double r_scale,
              const double *Adm, const double *Bdm, double *s_ref, int mode, const double *cp,
              double *cs, int lin_on, const double *p_obs, double *s_obs, const double *amp_p,
-             const double *p_act, double *s_act, const double *Ad, const double *Bd,
+             const double *p_act, double *s_act, const double *p_creep, double *s_creep,
+             int n_creep, const double *Ad, const double *Bd,
              double *s_stage, int n_modes, const double *sens_p, double *s_sens, double *out);
 
 int run_loop(long n, const double *x_d, const double *f, const double *noise, double dt,
              const double *taps, long ntaps, double *shaper_buf, double r_scale,
              const double *Adm, const double *Bdm, double *s_ref, int mode, const double *cp,
              double *cs, int lin_on, const double *p_obs, double *s_obs, const double *amp_p,
-             const double *p_act, double *s_act, const double *Ad, const double *Bd,
+             const double *p_act, double *s_act, const double *p_creep, double *s_creep,
+             int n_creep, const double *Ad, const double *Bd,
              double *s_stage, int n_modes, const double *sens_p, double *s_sens, double *out)
 {
     for (long k = 0; k < n; k++) {
@@ -58,6 +60,7 @@ int run_loop(long n, const double *x_d, const double *f, const double *noise, do
         /* plant side: plant.plant_step */
         double h;
         double v = pz_actuator_drive(p_act, s_act, u_a, dt, &h);
+        v = pz_creep_step(p_creep, s_creep, n_creep, v);
         pz_second_order_step(Ad, Bd, s_stage, n_modes, v, f[k]);
         double *o = out + k * N_OUT;
         o[0] = r;

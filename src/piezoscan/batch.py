@@ -55,7 +55,7 @@ def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
     taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p = (
         unpack_chain(p, s))
     dt = p[H_DT]
-    p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens = unpack_plant(pp, ps)
+    p_act, s_act, p_creep, s_creep, Ad, Bd, s_stage, sens_p, s_sens = unpack_plant(pp, ps)
     for j in range(noise.shape[0]):
         k = k0 + j
         x = stage_position(s_stage)
@@ -64,7 +64,7 @@ def run_block(x_d, f, mask, k0, noise, p, s, pp, ps, a):
             taps, buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
             amp_p, x_d[k], y, dt,
         )
-        plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[j], dt)
+        plant_step(p_act, s_act, p_creep, s_creep, Ad, Bd, s_stage, u_a, f[j], dt)
         accumulate(a, x_d[k], xm, x, y, sat, mask[k])
 
 

@@ -136,13 +136,30 @@ def _actuator_block(p: PlantArrays, dt: float) -> Block:
     return sys_, np.zeros(2)
 
 
+def _creep_block(p: PlantArrays, dt: float) -> Block:
+    """The creep operator (:func:`piezoscan.creep.creep_step`) as a linear block: v -> v_c.
+
+    State z_i, z_i[k+1] = (1 - b_i) z_i[k] + b_i v[k], output v_c = v + sum_i g_i z_i; a pass
+    through when there is no creep.
+    """
+    n = p.s_creep.shape[0]
+    if n == 0:
+        sys_ = ct.nlsys(None, lambda t, x, u, _: u, inputs=["v"], outputs=["v_c"], dt=dt,
+                        name="creep")
+        return sys_, np.zeros(0)
+    b, g = p.p_creep[:n], p.p_creep[n:]
+    return _linear("creep", np.diag(1.0 - b), b[:, None], g[None, :], [[1.0]], ["v"], ["v_c"],
+                   dt)
+
+
 def loop_interconnect(config: LoopConfig):
     """The loop as a python-control ``interconnect`` of discrete-time nonlinear I/O systems.
 
     Blocks (signals connected by name): shaper (FIR, ``ss``), reference model (eq. 42, ``ss``),
     sensor, controller, linearizer with its observer, amplifier, actuator (``nlsys`` whose
-    update and output functions call the library's scalar kernels on copies of their states)
-    and stage (``ss`` of the exact ZOH matrices). Exogenous inputs ``x_d``, ``f``, ``noise``;
+    update and output functions call the library's scalar kernels on copies of their states),
+    creep (``ss``) and stage (``ss`` of the exact ZOH matrices). Exogenous inputs ``x_d``,
+    ``f``, ``noise``;
     outputs the signals of ``SIGNALS[2:]`` (the columns of the compiled loop's output), with
     ``x_m`` named ``xm`` and ``saturated`` named ``sat``.
 
@@ -166,7 +183,8 @@ def loop_interconnect(config: LoopConfig):
         _linearizer_block(c, dt),
         _amplifier_block(c, dt),
         _actuator_block(p, dt),
-        _linear("stage", *stacked_to_full(p.Ad, p.Bd), [[0.0, 0.0]], ["v", "f"], ["x"], dt),
+        _creep_block(p, dt),
+        _linear("stage", *stacked_to_full(p.Ad, p.Bd), [[0.0, 0.0]], ["v_c", "f"], ["x"], dt),
     ]
     outlist = ["r", "xm", "x", "y", "u", "u_a", "h", "h_hat", "phi0", "phi1", "phi2",
                "e_hat", "sat"]

@@ -10,12 +10,13 @@ The signal path is the architecture. Each sample k, in this order::
     u_a = amplifier(linearizer(u))                    u - h_hat/kv, then limits and DAC
     h_hat <- observer(u_a)                            eq (7), driven by the applied voltage
     h   = actuator(u_a)                               asymmetric Bouc-Wen
-    X   <- stage(u_a + h / kv, f)                     eq (41), exact ZOH
+    v_c = creep(u_a + h / kv)                         none by default (piezoscan.creep)
+    X   <- stage(v_c, f)                              eq (41), N modes, exact ZOH
 
-The first five lines are the controller side (:func:`piezoscan.chain.chain_step`, the same
-kernel a real-time loop calls through :class:`~piezoscan.chain.ControllerChain`); the last two
-the plant (:func:`plant_step`). :func:`run_kernel` runs a whole record without leaving
-compiled code.
+The lines from r to the observer are the controller side (:func:`piezoscan.chain.chain_step`,
+the same kernel a real-time loop calls through :class:`~piezoscan.chain.ControllerChain`); the
+last three the plant (:func:`piezoscan.plant.plant_step`). :func:`run_kernel` runs a whole
+record without leaving compiled code.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from .control.feedforward import FeedforwardParams
 from .control.pid import PIDParams
 from .control.registry import MODES, RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2, RMRACParams
+from .creep import CreepParams
 from .hysteresis import BoucWenParams
 from .plant import plant_arrays, plant_step
 from .recording import BLOCK_SAMPLES, Recorder, record_names
@@ -68,7 +70,9 @@ class LoopConfig:
         is unstable sampled at 10-20 kHz, MATH.md section 7). Must exceed twice the stage
         resonance.
     stage : StageParams
-        The true stage axis (eq. 41).
+        The true stage axis (eq. 41; one or several modes).
+    creep : CreepParams
+        The actuator's creep, in series after the hysteresis (default: none).
     actuator : BoucWenParams
         The true actuator (eq. 9).
     observer : BoucWenParams or None
@@ -110,6 +114,7 @@ class LoopConfig:
 
     sample_rate_hz: float = 50e3
     stage: StageParams = field(default_factory=StageParams)
+    creep: CreepParams = field(default_factory=CreepParams)
     actuator: BoucWenParams = field(default_factory=BoucWenParams)
     observer: BoucWenParams | None = None
     amplifier: AmplifierParams = field(default_factory=AmplifierParams)
@@ -165,7 +170,8 @@ class LoopConfig:
 
 
 _FIELD_TYPES = (
-    ("stage", StageParams, False), ("actuator", BoucWenParams, False),
+    ("stage", StageParams, False), ("creep", CreepParams, False),
+    ("actuator", BoucWenParams, False),
     ("observer", BoucWenParams, True), ("amplifier", AmplifierParams, False),
     ("sensor", SensorParams, False), ("rmrac", RMRACParams, False), ("pid", PIDParams, False),
     ("feedforward", FeedforwardParams, True), ("shaper_model", StageParams, True),
@@ -204,7 +210,7 @@ def run_kernel(x_d, f, noise, dt, c, p, out):
     :class:`~piezoscan.plant.PlantArrays`.
     """
     taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs, amp_p = c
-    p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens = p
+    p_act, s_act, p_creep, s_creep, Ad, Bd, s_stage, sens_p, s_sens = p
     for k in range(x_d.shape[0]):
         x = stage_position(s_stage)
         y = sensor_step(sens_p, s_sens, x, noise[k])
@@ -212,7 +218,7 @@ def run_kernel(x_d, f, noise, dt, c, p, out):
             taps, shaper_buf, r_scale, Adm, Bdm, s_ref, mode, cp, cs, lin_on, p_obs, s_obs,
             amp_p, x_d[k], y, dt,
         )
-        h = plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
+        h = plant_step(p_act, s_act, p_creep, s_creep, Ad, Bd, s_stage, u_a, f[k], dt)
         record_sample(out, k, r, xm, x, y, u, u_a, h, s_obs, mode, cs, sat)
 
 

@@ -78,12 +78,12 @@ def sil_kernel(step, memory, x_d, f, noise, dt, p, rec, from_rec, out):
     a scratch array of ``len(SIL_RECORD)`` values and ``from_rec`` their columns in ``out``.
     The order of a sample is :func:`piezoscan.loop.run_kernel`'s.
     """
-    p_act, s_act, Ad, Bd, s_stage, sens_p, s_sens = p
+    p_act, s_act, p_creep, s_creep, Ad, Bd, s_stage, sens_p, s_sens = p
     for k in range(x_d.shape[0]):
         x = stage_position(s_stage)
         y = sensor_step(sens_p, s_sens, x, noise[k])
         u_a = step(memory.ctypes, x_d[k], y, rec.ctypes)
-        h = plant_step(p_act, s_act, Ad, Bd, s_stage, u_a, f[k], dt)
+        h = plant_step(p_act, s_act, p_creep, s_creep, Ad, Bd, s_stage, u_a, f[k], dt)
         for i in range(rec.shape[0]):
             out[k, from_rec[i]] = rec[i]
         out[k, _C_X] = x

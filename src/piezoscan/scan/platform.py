@@ -29,6 +29,7 @@ import numpy as np
 
 from .._jit import njit
 from ..chain import chain_step_add
+from ..creep import creep_step
 from ..hysteresis import actuator_drive
 from ..learning.dispatch import LearnArrays, learning_step, no_learning
 from ..loop import (
@@ -152,7 +153,8 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
     ``ax`` and ``ay`` are the axes' :class:`AxisArrays` (updated in place), ``cxy``, ``cyx``
     the drive coupling coefficients. Per sample: both sensors, both controller chains (each
     with its learning voltage, :func:`~piezoscan.learning.dispatch.learning_step` of the
-    error x_m - y, when its learning mode is not 0), both actuators, then the coupled stage.
+    error x_m - y, when its learning mode is not 0), both actuators and their creep, then the
+    coupled stage.
     Each record is unpacked once, before the loop, as in :func:`piezoscan.loop.run_kernel`.
     """
     (taps_x, buf_x, rs_x, Adm_x, Bdm_x, sref_x, mode_x, cp_x, cs_x, lin_x, pobs_x, sobs_x,
@@ -161,8 +163,8 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
      amp_y) = ay.chain
     lmode_x, lp_x, ls_x = ax.learn
     lmode_y, lp_y, ls_y = ay.learn
-    p_act_x, s_act_x, Ad_x, Bd_x, s_stage_x, sens_px, s_sens_x = ax.plant
-    p_act_y, s_act_y, Ad_y, Bd_y, s_stage_y, sens_py, s_sens_y = ay.plant
+    p_act_x, s_act_x, pcr_x, scr_x, Ad_x, Bd_x, s_stage_x, sens_px, s_sens_x = ax.plant
+    p_act_y, s_act_y, pcr_y, scr_y, Ad_y, Bd_y, s_stage_y, sens_py, s_sens_y = ay.plant
     for k in range(xd_x.shape[0]):
         x = stage_position(s_stage_x)
         y = stage_position(s_stage_y)
@@ -184,6 +186,8 @@ def run_two_axis_kernel(xd_x, xd_y, f_x, f_y, noise_x, noise_y, dt, ax, ay, cxy,
         )
         h_x, v_x = actuator_drive(p_act_x, s_act_x, ua_x, dt)
         h_y, v_y = actuator_drive(p_act_y, s_act_y, ua_y, dt)
+        v_x = creep_step(pcr_x, scr_x, v_x)
+        v_y = creep_step(pcr_y, scr_y, v_y)
         vin_x = v_x
         vin_y = v_y
         if cxy != 0.0:
