@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import math
 import sys
 from pathlib import Path
 
@@ -67,6 +68,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--force", action="store_true",
       help="fit a record that looks implausible for a piezo rig (drive outside the "
            "amplifier limits, displacement span over 1 mm)")
+    a("--modes", default="1", metavar="N|auto",
+      help="frf: modes to fit (1 to 8, default 1), or auto: every resonance peak of |H| "
+           "at least 6 dB over its neighbouring floors")
+    a("--frf-out", metavar="FRF.csv",
+      help="frf: also write the measured FRF (frequency_hz, magnitude_m_per_v, phase_deg, "
+           "real_m_per_v, imag_m_per_v, coherence) at the excited frequencies")
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--delay", type=float, metavar="S",
                    help="frf: the sensor's known latency, s, fixed in the fit (default: fitted)")
@@ -94,15 +101,35 @@ def _check_options(args: argparse.Namespace) -> tuple[Path, Path | None]:
             if args.kind != "frf":
                 raise ValueError(f"--{name.replace('_', '-')} applies to --kind frf only")
     out = _output_path("--out", args.out, None)
+    _check_frf_options(args, out)
     if args.no_plot:
         return out, None
     png = Path(args.plot) if args.plot else out.with_suffix(".png")
     from ..plots.style import FIGURE_FORMATS
 
     _output_path("--plot", png, FIGURE_FORMATS)
-    if png.resolve() in (out.resolve(), Path(args.data).resolve()):
-        raise ValueError(f"--plot {str(png)!r} would overwrite --out or --data")
+    if png.resolve() in (out.resolve(), Path(args.data).resolve()) or (
+            args.frf_out and png.resolve() == Path(args.frf_out).resolve()):
+        raise ValueError(f"--plot {str(png)!r} would overwrite --out, --data or --frf-out")
     return out, png
+
+
+def _check_frf_options(args: argparse.Namespace, out: Path) -> None:
+    """--modes as a number of modes or auto (set ``args.n_modes``), --frf-out as a CSV path."""
+    from ..identify.frf_modes import check_modes
+
+    if args.modes != "1" and args.kind != "frf":
+        raise ValueError("--modes applies to --kind frf only")
+    text = args.modes.strip()
+    args.n_modes = check_modes("--modes", text if text.lower() == "auto" or
+                               not text.lstrip("+-").isdigit() else int(text))
+    if args.frf_out is None:
+        return
+    if args.kind != "frf":
+        raise ValueError("--frf-out applies to --kind frf only")
+    frf = _output_path("--frf-out", args.frf_out, (".csv",))
+    if frf.resolve() in (out.resolve(), Path(args.data).resolve()):
+        raise ValueError(f"--frf-out {args.frf_out!r} would overwrite --out or --data")
 
 
 def _output_path(option: str, text: str | Path, suffixes: tuple[str, ...] | None) -> Path:
@@ -162,7 +189,8 @@ def _fit_stage(rec, args: argparse.Namespace, actuator, stage, meta: dict, sourc
     else:
         delay = (args.delay if args.delay_samples is None
                  else args.delay_samples * rec.sample_time)
-        fit = fit_frf(rec, b1=stage.b1, period=period, delay=delay)
+        fit = fit_frf(rec, b1=stage.b1, period=period, delay=delay,
+                      modes="auto" if args.n_modes is None else args.n_modes)
     stage = fit.params
     meta["fit"]["stage"] = fit.quality()
     lines.append(f"stage (eq. 41) from a {args.kind} record, {rec.n} samples:")
@@ -178,7 +206,32 @@ def _fit_stage(rec, args: argparse.Namespace, actuator, stage, meta: dict, sourc
         lines.append(f"  delay = {fit.delay:.4g} s ({fit.delay / rec.sample_time:.4g}{err} "
                      f"samples, {how}); half-power check: zeta = "
                      f"{fit.first_guess['zeta_half_power']:.4f}")
+        _report_modes(fit, args, lines)
     return fit
+
+
+def _report_modes(fit, args: argparse.Namespace, lines: list[str]) -> None:
+    """The modes of an FRF fit of several."""
+    if len(fit.modes) > 1:
+        how = (f"auto: {len(fit.modes)} peaks found" if args.n_modes is None
+               else f"--modes {args.n_modes}")
+        lines.append(f"  {len(fit.modes)} modes ({how}; mode 1, the lowest, is the dominant "
+                     "mode above):")
+        for i, m in enumerate(fit.modes):
+            lines.append(f"    mode {i + 1}: fn = {m['natural_frequency_hz']:.2f} +- "
+                         f"{m['wn_std'] / math.tau:.2g} Hz, zeta = {m['zeta']:.4f} +- "
+                         f"{m['zeta_std']:.2g}, gain = {m['gain']:.4g} +- "
+                         f"{m['gain_std']:.2g} m/V")
+
+
+def _write_frf(fit, path: str, lines: list[str]) -> None:
+    """The measured FRF at the excited frequencies to ``path`` (CSV)."""
+    from ..identify.frf import write_frf_csv
+
+    c = fit.curves
+    keep = c["excited"] & (c["f"] > 0)
+    write_frf_csv(path, c["f"][keep], c["H"][keep], c["coherence"][keep])
+    lines.append(f"wrote {path} ({int(keep.sum())} frequencies)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -220,6 +273,8 @@ def run(args: argparse.Namespace) -> int:
     meta["sources"].append(source)
     save_model(out, actuator, stage, meta)
     lines.append(f"wrote {out}")
+    if args.frf_out:
+        _write_frf(fit, args.frf_out, lines)
     if png is not None:
         from .. import plots
 

@@ -5,7 +5,9 @@
 - :mod:`.excitation` makes the signals to play on the rig;
 - :mod:`.hysteresis_fit` fits the asymmetric Bouc-Wen actuator (eq. 9), on the least-squares
   problem of :mod:`.hysteresis_problem` (scaled variables, residual, Jacobian, bounds);
-- :mod:`.stage_fit` fits the stage axis (eq. 41) from a step or an FRF;
+- :mod:`.stage_fit` fits the stage axis (eq. 41) from a step or an FRF, of one mode or
+  several (:mod:`.frf` the FRF model, estimate, peak picking and export; :mod:`.frf_modes`
+  the first guess and the least squares of several modes);
 - :mod:`piezoscan.io.model_file` reads and writes the TOML model file (``load_model`` and
   ``save_model`` are exported here too);
 - :mod:`.simulated` runs the identification on piezoscan's simulated rig.
@@ -30,6 +32,11 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "IdentifiedModel": ".simulated",
     "identify_from_simulation": ".simulated",
     "rig_record": ".simulated",
+    "Resonances": ".frf",
+    "find_resonances": ".frf",
+    "frf_data": ".frf",
+    "stage_frf": ".frf",
+    "write_frf_csv": ".frf",
     "StageFit": ".stage_fit",
     "estimate_frf": ".stage_fit",
     "fit_frf": ".stage_fit",

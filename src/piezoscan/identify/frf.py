@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy import ndimage, signal
@@ -193,3 +194,40 @@ def find_resonances(f: np.ndarray, H: np.ndarray, *,
                       for lo, p in zip(lows, peaks, strict=True)], dtype=int)
     return Resonances(index, np.asarray(f, dtype=float)[index],
                       np.asarray(props["prominences"], dtype=float))
+
+
+FRF_COLUMNS = ("frequency_hz", "magnitude_m_per_v", "phase_deg", "real_m_per_v",
+               "imag_m_per_v", "coherence")
+"""Columns of :func:`write_frf_csv`, units in their names (the phase wrapped to (-180, 180])."""
+
+
+def write_frf_csv(path: str | Path, f: np.ndarray, H: np.ndarray, coherence: np.ndarray
+                  ) -> Path:
+    """Write an FRF (Hz, complex m/V, coherence) as CSV with the columns :data:`FRF_COLUMNS`.
+
+    Numbers are written with 17 significant digits: the file reads back to the same floats.
+    """
+    path = Path(path)
+    H = np.asarray(H, dtype=complex)
+    rows = np.column_stack([f, np.abs(H), np.degrees(np.angle(H)), H.real, H.imag, coherence])
+    with path.open("w", newline="") as fh:
+        fh.write(",".join(FRF_COLUMNS) + "\r\n")
+        fh.write("".join(",".join(f"{v:.17g}" for v in row) + "\r\n" for row in rows.tolist()))
+    return path
+
+
+def frf_data(f: np.ndarray, H: np.ndarray, sample_time: float | None = None):
+    """An FRF (frequencies in Hz, complex m/V) as a python-control ``FrequencyResponseData``.
+
+    ``omega`` is 2 pi f (rad/s), python-control's unit; ``sample_time`` (s) makes it a
+    discrete-time response of that sample time (default: continuous time, python-control's
+    default for measured data), for use with discrete-time systems of the same period.
+    """
+    import control
+
+    f = np.asarray(f, dtype=float)
+    if f.ndim != 1 or np.asarray(H).shape != f.shape:
+        raise ValueError(f"f and H must be 1-D of one length, got shapes {f.shape} and "
+                         f"{np.asarray(H).shape}")
+    dt = 0 if sample_time is None else sample_time
+    return control.FrequencyResponseData(np.asarray(H, dtype=complex), 2 * np.pi * f, dt=dt)

@@ -420,7 +420,7 @@ def fit_frf(
     if delay is not None and not 0.0 <= delay <= DELAY_BOUNDS[1] * dt:
         raise ValueError(f"delay = {delay!r} s is outside [0, {DELAY_BOUNDS[1] * dt:g}] s "
                          f"({DELAY_BOUNDS[1]:g} samples)")
-    f, H, coh, Puu, used = _frf_points(rec, nperseg, min_coherence, band, period)
+    f, H, coh, Puu, excited, used = _frf_points(rec, nperseg, min_coherence, band, period)
     fu, Hu = f[used], H[used]
     if n_modes == 1:
         guess = _frf_guess(fu, Hu, dt, delay)
@@ -434,7 +434,8 @@ def fit_frf(
         guess = multi_mode_guess(first, fu, Hu, dt, values, tau)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         h_fit = zoh_frf(np.where(f > 0, f, 1e-9), *values.T, dt, tau)
-    curves = {"f": f, "H": H, "H_fit": h_fit, "coherence": coh, "used": used, "Puu": Puu}
+    curves = {"f": f, "H": H, "H_fit": h_fit, "coherence": coh, "used": used, "Puu": Puu,
+              "excited": excited}
     fit = _finish("frf", rec, values, cov, b1, rmse, guess, curves)
     fit.delay, fit.delay_fitted = tau, delay is None
     fit.warnings = frf_warnings(fit, fu)
@@ -442,7 +443,8 @@ def fit_frf(
 
 
 def _frf_points(rec, nperseg, min_coherence, band, period):
-    """The H1 estimate and the frequencies to fit: excited, coherent, in the band."""
+    """The H1 estimate, the frequencies excited (and in the band), those to fit (also
+    coherent)."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         f, H, coh, Puu = estimate_frf(rec, nperseg, period)
     excited = Puu > 1e-2 * Puu[1:].max()
@@ -454,7 +456,7 @@ def _frf_points(rec, nperseg, min_coherence, band, period):
             f"only {int(used.sum())} frequencies are excited with coherence >= {min_coherence:g}: "
             "use a longer or stronger chirp/multisine"
         )
-    return f, H, coh, Puu, used
+    return f, H, coh, Puu, excited, used
 
 
 def _frf_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, delay: float | None) -> dict:
