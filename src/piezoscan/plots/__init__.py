@@ -31,6 +31,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "scan_figures": ".scan",
     "save_height_images": ".scan",
     "save_image_png": ".scan",
+    "creep_fit_figure": ".identify",
     "hysteresis_fit_figure": ".identify",
     "stage_fit_figure": ".identify",
     "sweep_figures": ".sweep",

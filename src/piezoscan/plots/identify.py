@@ -9,10 +9,11 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..creep import creep_step_response
 from ..units import NM_PER_M, UM_PER_M
 from .style import axis_label, figure
 
-__all__ = ["hysteresis_fit_figure", "magnitude_limits", "stage_fit_figure"]
+__all__ = ["creep_fit_figure", "hysteresis_fit_figure", "magnitude_limits", "stage_fit_figure"]
 
 
 def hysteresis_fit_figure(fit) -> Figure:
@@ -126,4 +127,59 @@ def stage_fit_figure(fit) -> Figure:
     if getattr(fit, "warnings", None):
         ax2.text(0.01, 0.02, "model does not fit: see the warnings", transform=ax2.transAxes,
                  color="C3", fontsize="small")
+    return fig
+
+
+def _log_spaced(n: int, start: int, most: int = 4000) -> np.ndarray:
+    """About ``most`` indices of ``start..n-1``, evenly spaced in log(index - start + 1)."""
+    idx = np.unique(np.geomspace(1, max(n - start, 1), most).astype(int)) - 1 + start
+    return idx[idx < n]
+
+
+def creep_fit_figure(fit) -> Figure:
+    """Held step over its fast response against log time, with the fit, above the residual.
+
+    Parameters
+    ----------
+    fit : CreepFit
+        A fit of :func:`piezoscan.identify.creep_fit.fit_creep`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    c = fit.curves
+    k0, k1 = c["step_index"], c["hold_end"]
+    dt = fit.record.sample_time
+    idx = _log_spaced(k1, k0 + 1)
+    t = (idx - k0) * dt
+    x_fast = fit.fast_displacement
+    fig = figure(7, 7)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
+    used = t >= fit.skip
+    norm = (c["x"][idx] - c["x_before"]) / x_fast
+    ax1.semilogx(t[~used], norm[~used], ".", ms=1.5, color="0.85", label="left out (skip)")
+    ax1.semilogx(t[used], norm[used], ".", ms=1.5, color="0.55", label="measured")
+    ax1.semilogx(t[used], (c["x_fit"][idx][used] - c["x_before"]) / x_fast, lw=1.0,
+                 color="C0", label="fit")
+    ax1.semilogx(t[~used], creep_step_response(fit.params, t[~used]), lw=0.8, ls="--",
+                 color="C0", label="fit, extrapolated to the step")
+    ax1.axhline(1.0, color="k", lw=0.6, ls=":", label="fast response")
+    ax1.axhline(fit.params.dc_gain, color="C1", lw=0.6, ls="--", label="DC (1 + sum g)")
+    lo, hi = 1.0 - 0.5 * fit.creep_fraction, 1.0 + 1.5 * max(fit.creep_fraction, 1e-4)
+    ax1.set_ylim(lo, hi)
+    ax1.set_ylabel(axis_label("(x - x_before) / x_fast"))
+    ax1.legend(loc="lower right", fontsize="small")
+    ax1.set_title(f"creep fit ({fit.method}): {fit.params.n_terms} terms, creep at DC "
+                  f"{100 * fit.creep_fraction:.3g} %, fast gain {fit.fast_gain * UM_PER_M:.4g} "
+                  f"µm/V", fontsize="medium")
+    ax2.semilogx(t[used], (c["x"][idx][used] - c["x_fit"][idx][used]) * NM_PER_M, lw=0.5,
+                 color="C3")
+    for tau in fit.params.time_constants_s:
+        ax2.axvline(tau, color="0.6", lw=0.6, ls="--")
+    ax2.set_ylabel(axis_label("residual", "nm"))
+    ax2.set_xlabel(axis_label("time after the step (dashed: time constants)", "s"))
+    if fit.warnings:
+        ax2.text(0.01, 0.02, "see the warnings", transform=ax2.transAxes, color="C3",
+                 fontsize="small")
     return fig
