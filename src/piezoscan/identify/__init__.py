@@ -8,6 +8,8 @@
 - :mod:`.stage_fit` fits the stage axis (eq. 41) from a step or an FRF, of one mode or
   several (:mod:`.frf` the FRF model, estimate, peak picking and export; :mod:`.frf_modes`
   the first guess and the least squares of several modes);
+- :mod:`.creep_fit` fits the creep operator (:mod:`piezoscan.creep`) to a step held for
+  seconds;
 - :mod:`piezoscan.io.model_file` reads and writes the TOML model file (``load_model`` and
   ``save_model`` are exported here too);
 - :mod:`.simulated` runs the identification on piezoscan's simulated rig.
@@ -22,6 +24,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "from_arrays": ".data",
     "read_record": ".data",
     "validate": ".data",
+    "CreepFit": ".creep_fit",
+    "fit_creep": ".creep_fit",
     "generate": ".excitation",
     "write_csv": ".excitation",
     "HysteresisFit": ".hysteresis_fit",

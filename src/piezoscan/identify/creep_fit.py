@@ -10,7 +10,12 @@ response times the step response of G_c::
 
 with ``x_before`` the mean displacement before the step. Only the hold is fitted (from the
 step to the first sample that moves the voltage by over 5 % of the step). A term faster than
-``skip`` cannot be told from the fast response: it is part of ``x_fast``.
+``skip`` cannot be told from the fast response: it is part of ``x_fast`` (the search keeps
+time constants within [max(dt, skip / 3), 10 holds]). The stage must be at rest before the
+step: a drift left from an earlier move biases ``x_before``. The displacement is the
+stage's, through the hysteresis: with the printed form of eq (9) its delta term makes a held
+voltage drift linearly (:attr:`piezoscan.hysteresis.BoucWenParams.h_bound`), which this fit
+would take for creep.
 
 The fit is linear in ``c = (x_fast, x_fast g_i)`` for fixed time constants: first
 non-negative least squares (:func:`scipy.optimize.nnls`) on time constants log-spaced from
@@ -25,9 +30,8 @@ to g_i, tau_i and the creep fraction sum g_i (delta method).
 Warnings (:attr:`CreepFit.warnings`) say when the record cannot support the fit: a time
 constant over half the hold, or over 10 % of the creep coming in the second half of the hold
 (the step has not settled: creep slower than the hold is not seen, hold it longer), a time
-constant
-at a bound of the search, a residual after ``skip`` that is still ringing, terms dropped with
-zero gain, no creep above the noise.
+constant at a bound of the search, a residual after ``skip`` that is still ringing, terms
+dropped with zero gain, a creep within three standard errors of zero.
 """
 
 from __future__ import annotations
