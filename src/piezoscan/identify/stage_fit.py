@@ -428,7 +428,8 @@ def fit_frf(
     else:
         first = modes_guess(fu, Hu, dt, n_modes, delay, prominence_db)
         start, d0 = first["modes"], first["delay_samples"]
-    values, tau, cov, rmse = modes_least_squares(fu, Hu, dt, start, delay, d0 or 0.0)
+    values, tau, cov, rmse = modes_least_squares(fu, Hu, dt, start, delay, d0 or 0.0,
+                                                 coh[used])
     if n_modes != 1:
         values, cov = sort_modes(values, cov)
         guess = multi_mode_guess(first, fu, Hu, dt, values, tau)
