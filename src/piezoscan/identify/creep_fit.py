@@ -8,8 +8,9 @@ response times the step response of G_c::
 
     x(t) - x_before = x_fast (1 + sum_i g_i (1 - exp(-t / tau_i))),     t >= skip
 
-with ``x_before`` the mean displacement before the step. Only the hold is fitted (from the
-step to the first sample that moves the voltage by over 5 % of the step). A term faster than
+with ``x_before`` the mean displacement over the later half of the rest before the step
+(a start transient has died out by then). Only the hold is fitted (from the step to the
+first sample that moves the voltage by over 5 % of the step). A term faster than
 ``skip`` cannot be told from the fast response: it is part of ``x_fast`` (the search keeps
 time constants within [max(dt, skip / 3), 10 holds]). The stage must be at rest before the
 step: a drift left from an earlier move biases ``x_before``. The displacement is the
@@ -30,8 +31,9 @@ to g_i, tau_i and the creep fraction sum g_i (delta method).
 Warnings (:attr:`CreepFit.warnings`) say when the record cannot support the fit: a time
 constant over half the hold, or over 10 % of the creep coming in the second half of the hold
 (the step has not settled: creep slower than the hold is not seen, hold it longer), a time
-constant at a bound of the search, a residual after ``skip`` that is still ringing, terms
-dropped with zero gain, a creep within three standard errors of zero.
+constant at a bound of the search, a residual after ``skip`` that is still ringing, a
+displacement drifting before the step (an earlier move still creeping), terms dropped with
+zero gain, a creep within three standard errors of zero.
 """
 
 from __future__ import annotations
@@ -93,7 +95,8 @@ class CreepFit:
     rmse : float
         RMS residual over the fitted samples (full rate), m.
     noise_rms : float
-        RMS of the displacement before the step, m (0 when fewer than 10 samples).
+        RMS of the displacement over the later half of the rest before the step, m (0 when
+        fewer than 10 samples).
     skip, hold : float
         Seconds left out after the step, and the length of the hold, s.
     record : Record
@@ -320,8 +323,9 @@ def fit_creep(rec: Record, n_terms: int | None = None, *, skip: float = 0.03,
                          "needed")
     hold = (k1 - k0) * dt
     taus = _grid(skip, hold, dt, n_terms, tau_min, tau_max)
-    x_before = float(np.mean(rec.x[:k0]))
-    noise = float(np.std(rec.x[:k0])) if k0 >= 10 else 0.0
+    rest = rec.x[k0 // 2:k0]  # the later half of the rest: a start transient has died out
+    x_before = float(np.mean(rest))
+    noise = float(np.std(rest)) if rest.shape[0] >= 10 else 0.0
     t = (np.arange(ks, k1) - k0) * dt
     sign = float(np.sign(np.mean(rec.x[ks:ks + 10]) - x_before))
     if sign == 0.0:
@@ -416,6 +420,19 @@ def _flags(params: CreepParams, std_g, std_tau, corr, free: bool) -> list[str]:
     return out
 
 
+def _drift_before(rec: Record, k0: int, dt: float) -> float | None:
+    """Slope of the displacement over the later half of the rest before the step, m/s, when
+    over 4 standard errors (else None; None too with fewer than 20 samples)."""
+    x = rec.x[k0 // 2:k0]
+    if x.shape[0] < 20:
+        return None
+    t = np.arange(x.shape[0]) * dt
+    slope, icpt = np.polyfit(t, x, 1)
+    resid = x - (slope * t + icpt)
+    se = float(np.sqrt(np.sum(resid**2) / (x.shape[0] - 2) / np.sum((t - t.mean()) ** 2)))
+    return float(slope) if abs(slope) > 4.0 * se else None
+
+
 def _warnings(fit: CreepFit, resid: np.ndarray, info: dict) -> list[str]:
     """Why the record may not support the fit."""
     out = []
@@ -433,6 +450,13 @@ def _warnings(fit: CreepFit, resid: np.ndarray, info: dict) -> list[str]:
                        f"the hold is not identified (the creep at DC, "
                        f"{100 * fit.creep_fraction:.3g} %, is a lower bound); hold the step "
                        "longer")
+    drift = _drift_before(fit.record, info["k0"], info["dt"])
+    creep_rate = abs(fit.fast_displacement) * fit.creep_fraction / hold
+    if drift is not None and abs(drift) > 0.05 * creep_rate:
+        out.append(f"the displacement drifts by {drift * 1e9:.3g} nm/s before the step "
+                   f"({100 * abs(drift) / max(creep_rate, 1e-300):.3g} % of the mean creep rate "
+                   "of the hold): the stage was not at rest, and the creep of an earlier move "
+                   "adds to this one's; rest longer at the start level (or start from 0 V)")
     lo, hi = info["bounds"]
     for tau in taus:
         if tau <= lo * (1 + 1e-6) or tau >= hi * (1 - 1e-6):

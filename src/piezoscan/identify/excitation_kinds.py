@@ -20,6 +20,8 @@ DEFAULTS = {
     "multisine": dict(amplitude=5.0, offset=75.0, duration=1.0, f_low=200.0, f_high=3000.0),
     "step": dict(amplitude=10.0, offset=70.0, duration=0.05, delay=0.005),
     "staircase": dict(amplitude=50.0, offset=50.0, duration=2.0, levels=4),
-    "hold": dict(amplitude=50.0, offset=25.0, duration=20.0, delay=0.1, hold=10.0),
+    # from 0 V, the rest of an amplifier switched on: a start level reached just before
+    # would still be creeping during the hold
+    "hold": dict(amplitude=50.0, offset=0.0, duration=20.0, delay=0.1, hold=10.0),
 }
 """Default settings of each kind (amplitude and offset in V, times in s, frequencies in Hz)."""
