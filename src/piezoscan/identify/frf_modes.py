@@ -194,6 +194,10 @@ def modes_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, n_modes: int | None,
             f"{' (at ' + where + ' Hz)' if found else ''} with a prominence of at least "
             f"{prominence_db:g} dB over {fu[0]:.4g}-{fu[-1]:.4g} Hz; fit fewer modes or widen "
             "the band of the excitation")
+    if n_modes is None and found > MAX_MODES:
+        raise ValueError(f"modes = auto: the FRF shows {found} resonance peaks (at {where} Hz), "
+                         f"more than the {MAX_MODES} modes a stage axis may have; give the "
+                         "number of modes (the most prominent are fitted)")
     keep = np.sort(np.argsort(-peaks.prominence_db, kind="stable")[: n_modes or found])
     idx = peaks.index[keep]
     mag = np.abs(Hu)
@@ -202,7 +206,12 @@ def modes_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, n_modes: int | None,
     rows, hp = [], []
     for m, i in enumerate(idx):
         lo, hi = bounds[m], bounds[m + 1]
-        fp, f1, f2 = half_power(fu[lo:hi + 1], mag[lo:hi + 1], peak=i - lo)
+        try:
+            fp, f1, f2 = half_power(fu[lo:hi + 1], mag[lo:hi + 1], peak=i - lo)
+        except ValueError:
+            raise ValueError(f"the resonance at {fu[i]:.4g} Hz is not resolved: its half-power "
+                             "band leaves the frequencies between its neighbours; use a finer "
+                             "resolution or fewer modes") from None
         z = min(max((f2 - f1) / (2.0 * fp), 1e-3), 0.5)
         rows.append([2 * math.pi * fp / math.sqrt(1 - 2 * z * z), z,
                      mag[i] * 2 * z * math.sqrt(1 - z * z)])

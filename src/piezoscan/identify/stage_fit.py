@@ -408,9 +408,8 @@ def fit_frf(
     Returns
     -------
     StageFit
-        With :attr:`StageFit.modes` (each mode's values and standard errors) and
-        :attr:`StageFit.warnings` when the residual is large or a half-power check disagrees
-        with a fitted damping.
+        With :attr:`StageFit.modes` and :attr:`StageFit.warnings` (a large residual, a
+        half-power check that disagrees with a fitted damping).
     """
     validate(rec)
     n_modes = check_modes("modes", modes)
@@ -428,8 +427,7 @@ def fit_frf(
     else:
         first = modes_guess(fu, Hu, dt, n_modes, delay, prominence_db)
         start, d0 = first["modes"], first["delay_samples"]
-    values, tau, cov, rmse = modes_least_squares(fu, Hu, dt, start, delay, d0 or 0.0,
-                                                 coh[used])
+    values, tau, cov, rmse = modes_least_squares(fu, Hu, dt, start, delay, d0 or 0.0, coh[used])
     if n_modes != 1:
         values, cov = sort_modes(values, cov)
         guess = multi_mode_guess(first, fu, Hu, dt, values, tau)
