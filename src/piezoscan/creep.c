@@ -1,7 +1,8 @@
 /* piezoscan.creep in C: the multi-time-constant linear creep operator in series with the
  * hysteresis, G_c(s) = 1 + sum_i g_i / (tau_i s + 1), each term advanced exactly for a
- * zero-order-held input (creep.py). In float, a time constant of 1e5 samples or more moves its
- * state by less than the state's rounding step each sample: use double for long creep. */
+ * zero-order-held input (creep.py). In float a state stops short of a held input by about
+ * 6e-8 tau / dt of it, where its update rounds away (0.6 % at tau = 1e5 samples): the
+ * simulated plant, which runs this, is double. */
 
 /* pz-function: pz_creep_step */
 /* p = [b_0 .. b_{n-1}, g_0 .. g_{n-1}] with b_i = 1 - exp(-dt / tau_i), s = [z_0 .. z_{n-1}]
