@@ -1,7 +1,7 @@
 /* piezoscan.creep in C: the multi-time-constant linear creep operator in series with the
  * hysteresis, G_c(s) = 1 + sum_i g_i / (tau_i s + 1), each term advanced exactly for a
- * zero-order-held input (creep.py). In float a state stops short of a held input by about
- * 6e-8 tau / dt of it, where its update rounds away (0.6 % at tau = 1e5 samples): the
+ * zero-order-held input (creep.py). In float a state stops short of a held input by 3e-8 to
+ * 6e-8 tau / dt of it, where its update rounds away (0.3-0.6 % at tau = 1e5 samples): the
  * simulated plant, which runs this, is double. */
 
 /* pz-function: pz_creep_step */
