@@ -16,8 +16,8 @@ creeps by the fraction ``sum g_i`` over the time constants ``tau_i``.
 Discretisation (:func:`creep_step`): each ``z_i`` is advanced exactly for a zero-order-held
 ``v``, ``z_i[k+1] = a_i z_i[k] + (1 - a_i) v[k]`` with ``a_i = exp(-dt / tau_i)``, written as
 ``z_i[k+1] = z_i[k] + b_i (v[k] - z_i[k])`` with ``b_i = 1 - a_i`` computed by ``expm1`` (so a
-time constant of 1e5 samples keeps its rate to 1e-16 instead of 1e-11 in double, and to 1e-7
-instead of several per cent in float). The output of sample ``k`` uses the state before the
+time constant of 1e5 samples keeps its rate to 1e-16 instead of 1e-11 in double, and to 6e-8
+instead of 0.6 % in float). The output of sample ``k`` uses the state before the
 update, ``v_c[k] = v[k] + sum_i g_i z_i[k]``, and the stage sees ``v_c[k]`` held over the
 sample. The one approximation is that hold: within a sample the true ``z_i`` moves on, so
 the creep part is late by half a sample, a relative error of about ``dt / (2 tau_i)`` of
