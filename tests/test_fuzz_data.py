@@ -214,7 +214,7 @@ def identify_argv(case: dict, data: Path, names: list[str], folder: Path) -> lis
 def check_model(path: Path) -> None:
     from piezoscan.identify import load_model
 
-    act, stage, meta = load_model(path)
+    act, stage, meta, _ = load_model(path)
     values = [*act.as_array(), stage.a0, stage.a1, stage.b0, stage.b1]
     assert all(math.isfinite(v) for v in values)
     fit = next(iter(meta["fit"].values()))

@@ -85,6 +85,10 @@ TYPICAL = {
     "reference.frequencies_hz": [20.0, 50.0], "reference.amplitudes": [1.0, 0.5],
     "reference.switch_s": 0.001, "metrics.stop_s": 0.01, "metrics.exclude_after_edges_s": 2e-4,
     "observer.mismatch.n": 1.01, "run.duration_s": 0.02, "metrics.start_s": 0.0005,
+    "stage.extra_modes": [{"natural_frequency_hz": 4100.0, "damping_ratio": 0.02,
+                           "dc_gain_um_per_v": 0.01}],
+    "creep.time_constants_s": [0.1, 1.0, 10.0], "creep.gains": [0.01, 0.01, 0.02],
+    "creep.gamma_per_decade": 0.015, "creep.t_min_s": 0.1, "creep.t_max_s": 10.0,
 }
 """A plausible value of each key: the example scenario's, and a few more."""
 WRONG_TYPES = st.sampled_from(["1.0", "", True, False, [1.0, 2.0], [], {"a": 1.0}])
@@ -144,6 +148,13 @@ def _good_and_bad(spec: object) -> tuple[st.SearchStrategy, st.SearchStrategy]:
     if isinstance(spec, OneOfSpec):
         pairs = [_good_and_bad(s) for s in spec.specs]
         return st.one_of([g for g, _ in pairs]), st.one_of([b for _, b in pairs])
+    if isinstance(spec, list):  # an array of tables, [[key]]: tables of the sub-schema's keys
+        pairs = {k: _good_and_bad(v) for k, v in spec[0].items()}
+        good = st.lists(st.fixed_dictionaries({k: g for k, (g, _) in pairs.items()}),
+                        max_size=3)
+        bad_table = st.dictionaries(st.sampled_from([*pairs, "zeta"]), st.one_of(
+            [b for _, b in pairs.values()]), max_size=3)
+        return good, st.one_of(st.lists(bad_table, max_size=3), WRONG_TYPES)
     raise AssertionError(f"no strategy for {spec!r}")  # a new kind of spec needs one here
 
 

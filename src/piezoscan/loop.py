@@ -42,7 +42,7 @@ from .plant import plant_arrays, plant_step
 from .recording import BLOCK_SAMPLES, Recorder, record_names
 from .results import SIGNAL_UNITS, SIGNALS, LoopResult
 from .sensor import SensorParams, sensor_step
-from .shaping import DIGITIZE_METHODS, SHAPERS, design, digitize
+from .shaping import DIGITIZE_METHODS, SHAPERS, convolve, design, digitize
 from .stage import StageParams, check_sample_rate, stage_position
 from .validation import (
     MAX_SHAPER_TAPS,
@@ -54,6 +54,7 @@ from .validation import (
 )
 
 SHAPER_NAMES = ("none", *SHAPERS)
+SHAPER_MODES = ("all", "dominant")
 SIGNAL_COLUMNS = {name: i for i, name in enumerate(SIGNALS[2:])}
 """Column of each signal in the kernels' output array (SIGNALS without t and x_d)."""
 N_OUT = len(SIGNAL_COLUMNS)
@@ -95,6 +96,10 @@ class LoopConfig:
         50 kHz, a shaper designed for a mode above a few Hz.
     shaper_model : StageParams or None
         Model the shaper is designed for; ``None`` means the true stage.
+    shaper_modes : {"all", "dominant"}
+        Design the shaper for every mode of ``shaper_model`` (one shaper per mode, convolved:
+        :func:`piezoscan.shaping.convolve`) or for its dominant mode only. The same for a
+        stage of one mode.
     shaper_tolerance : float or None
         Vibration tolerance of an EI-family shaper, in [0.01, 0.1]; ``None`` is its default
         (5 %). Refused for the other shapers.
@@ -125,6 +130,7 @@ class LoopConfig:
     feedforward: FeedforwardParams | None = None
     shaper: str = "zvd"
     shaper_model: StageParams | None = None
+    shaper_modes: str = "all"
     shaper_method: str = "split"
     shaper_tolerance: float | None = None
     linearize: bool = True
@@ -136,6 +142,7 @@ class LoopConfig:
         check_choice("controller", self.controller, tuple(MODES))
         check_choice("shaper", self.shaper, SHAPER_NAMES)
         check_choice("shaper_method", self.shaper_method, DIGITIZE_METHODS)
+        check_choice("shaper_modes", self.shaper_modes, SHAPER_MODES)
         check_bool("linearize", self.linearize)
         check_shaper_length(self)
 
@@ -188,8 +195,11 @@ def check_shaper_length(config: LoopConfig) -> tuple[np.ndarray, np.ndarray]:
             raise ValueError("shaper_tolerance is set but shaper = 'none'")
         return np.ones(1), np.zeros(1)
     model = config.shaper_model or config.stage
-    f = model.natural_frequency_hz
-    amps, times = design(config.shaper, f, model.zeta, config.shaper_tolerance)
+    modes = model.modes if config.shaper_modes == "all" else (model.dominant,)
+    shapers = [design(config.shaper, m.natural_frequency_hz, m.zeta, config.shaper_tolerance)
+               for m in modes]
+    amps, times = shapers[0] if len(shapers) == 1 else convolve(*shapers)
+    f = min(m.natural_frequency_hz for m in modes)
     fs = config.sample_rate_hz
     taps = float(np.max(times)) * fs + 2.0
     if taps > MAX_SHAPER_TAPS:

@@ -24,6 +24,7 @@ from . import metrics, shaping
 from . import references as ref
 from .amplifier import AmplifierParams
 from .control import PAPER_GAINS, FeedforwardParams, PIDParams, RMRACParams
+from .creep import CreepParams
 from .hysteresis import BoucWenParams, actuator_displacement
 from .loop import LoopConfig, LoopResult, simulate
 from .sensor import SensorParams
@@ -52,6 +53,8 @@ class PaperSetup:
     ----------
     actuator, stage : parameter sets
         The true actuator (eq. 9) and stage axis (eq. 41), or a user's identified model.
+    creep : CreepParams
+        The actuator's creep (none in the paper's rig; a user's model may have one).
     observer_mismatch : dict
         Factors applied to the actuator's parameters to get the observer's (see
         :data:`OBSERVER_MISMATCH`); ``{}`` is a perfect observer.
@@ -74,6 +77,7 @@ class PaperSetup:
 
     actuator: BoucWenParams = field(default_factory=BoucWenParams)
     stage: StageParams = field(default_factory=StageParams)
+    creep: CreepParams = field(default_factory=CreepParams)
     observer_mismatch: dict = field(default_factory=lambda: dict(OBSERVER_MISMATCH))
     observer: BoucWenParams | None = None
     shaper_model: StageParams | None = None
@@ -96,6 +100,7 @@ class PaperSetup:
         cfg = LoopConfig(
             sample_rate_hz=self.sample_rate_hz,
             stage=self.stage,
+            creep=self.creep,
             actuator=self.actuator,
             observer=self.observer_params(),
             amplifier=self.amplifier,
@@ -111,7 +116,7 @@ class PaperSetup:
     def describe(self) -> dict:
         """The choices of this setup, for the JSON report."""
         s = self.sensor
-        return {
+        out = {
             "sample_rate_hz": self.sample_rate_hz,
             "sensor_noise_nm_rms": s.noise_rms * 1e9,
             "sensor_adc_bits": s.adc_bits,
@@ -124,6 +129,12 @@ class PaperSetup:
             "rmrac_ks_v": self.ks,
             "scored_on": self.score_on,
         }
+        if self.stage.extra_modes:
+            out["stage_modes_hz"] = [m.natural_frequency_hz for m in self.stage.modes]
+        if self.creep.enabled:
+            out["creep"] = {"time_constants_s": list(self.creep.time_constants_s),
+                            "gains": list(self.creep.gains)}
+        return out
 
 
 # ---------------------------------------------------------------------------------------------

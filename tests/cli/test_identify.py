@@ -33,7 +33,7 @@ def test_excite_then_identify_writes_a_model_that_recovers_eq9(tmp_path, command
     printed = capsys.readouterr().out
     assert rc == 0
     assert "poorly determined: beta" in printed
-    act, stage, meta = load_model(out)
+    act, stage, meta, _ = load_model(out)
     for name in PARAM_NAMES:
         if name != "x0":
             assert getattr(act, name) == pytest.approx(getattr(BoucWenParams(), name), rel=0.05)
@@ -66,7 +66,7 @@ def test_identify_stage_step_updates_the_stage_of_a_base_model(tmp_path, command
     assert cli.main(["identify", "--data", str(tmp_path / "step.npz"), "--columns",
                      "time,volts,pos", "--units", "ms,V,nm", "--kind", "step", "--model",
                      str(base), "--out", str(out)]) == 0
-    act, stage, meta = load_model(out)
+    act, stage, meta, _ = load_model(out)
     assert act == BoucWenParams()
     for k in ("a0", "a1", "b0"):
         assert getattr(stage, k) == pytest.approx(getattr(true, k), rel=0.05)
@@ -124,7 +124,7 @@ def test_units_in_the_column_names_are_used_not_guessed(tmp_path, commands, caps
                      "time_s,voltage_mV,displacement_nm", "--out", str(out), "--no-plot"]) == 0
     printed = capsys.readouterr().out
     assert "u = 'voltage_mV' in mV (file)" in printed and "assumed" not in printed
-    act, _, meta = load_model(out)
+    act, _, meta, _ = load_model(out)
     assert act.beta == pytest.approx(BoucWenParams().beta, rel=0.05)
     assert act.kv == pytest.approx(BoucWenParams().kv, rel=0.01)
     assert meta["sources"][0]["units"] == ["s", "mV", "nm"]
@@ -138,7 +138,7 @@ def test_units_in_the_names_give_the_model_of_si_with_units_within_standard_erro
     assert cli.main(["identify", "--data", str(named), "--out", str(a), "--no-plot"]) == 0
     assert cli.main(["identify", "--data", str(si), "--columns", "time,volt,disp",
                      "--units", "s,V,m", "--out", str(b), "--no-plot"]) == 0
-    (act_a, _, meta_a), (act_b, _, meta_b) = load_model(a), load_model(b)
+    (act_a, _, meta_a, _), (act_b, _, meta_b, _) = load_model(a), load_model(b)
     std = meta_a["fit"]["actuator"]["std_errors"]
     for name in PARAM_NAMES:
         assert abs(getattr(act_a, name) - getattr(act_b, name)) <= std[name], name

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 
 import pytest
 import tomli_w
 
+from piezoscan.creep import CreepParams
 from piezoscan.hysteresis import BoucWenParams
 from piezoscan.identify import load_model, save_model
 from piezoscan.stage import StageParams
@@ -25,12 +27,46 @@ META = {
 
 def test_read_write_read_gives_the_same_model(tmp_path):
     p1 = save_model(tmp_path / "m1.toml", ACT, STG, META)
-    a, s, m = load_model(p1)
-    assert a == ACT and s == STG
+    a, s, m, c = load_model(p1)
+    assert a == ACT and s == STG and c == CreepParams()
     assert m == META
     p2 = save_model(tmp_path / "m2.toml", a, s, m)
     assert p1.read_text() == p2.read_text()
-    assert load_model(p2) == (a, s, m)
+    assert load_model(p2) == (a, s, m, c)
+    assert "creep" not in p1.read_text()  # no creep, no table
+
+
+def test_a_stage_of_three_modes_and_a_creep_come_back_exactly(tmp_path):
+    stage = StageParams.from_modes([
+        STG, StageParams.from_modal(4100.0, 0.02, 1.5e-8, 0.3),
+        StageParams.from_modal(9300.0, 0.01, 4e-9)])
+    creep = CreepParams(time_constants_s=(0.1, 1.0, 10.0), gains=(0.01, 0.012, 0.02))
+    p = save_model(tmp_path / "m.toml", ACT, stage, META, creep=creep)
+    text = p.read_text()
+    assert text.count("[[stage.extra_modes]]") == 2 and "[creep]" in text
+    model = load_model(p)
+    assert model.stage == stage and model.creep == creep and model.actuator == ACT
+    assert [m.natural_frequency_hz for m in model.stage.modes] == pytest.approx(
+        [STG.natural_frequency_hz, 4100.0, 9300.0], rel=1e-12)
+
+
+@pytest.mark.parametrize("edit, key", [
+    (("[stage.extra_modes.modal]\nnatural_frequency_hz = 4100.0",
+      "[stage.extra_modes.modal]\nnatural_frequency_hz = 4200.0"),
+     "stage.extra_modes[0].modal.natural_frequency_hz"),
+    (("[[stage.extra_modes]]\n", "[[stage.extra_modes]]\nzeta = 0.1\n"),
+     "stage.extra_modes[0].zeta"),
+    (("gains = [", "gains = [0.5, "), "creep"),
+])
+def test_a_malformed_extra_mode_or_creep_is_refused_naming_the_key(tmp_path, edit, key):
+    stage = StageParams.from_modes([STG, StageParams.from_modal(4100.0, 0.02, 1.5e-8)])
+    creep = CreepParams(time_constants_s=(1.0,), gains=(0.02,))
+    p = save_model(tmp_path / "m.toml", ACT, stage, META, creep=creep)
+    text = p.read_text()
+    assert edit[0] in text
+    p.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(ValueError, match=rf"model file m\.toml: {re.escape(key)}"):
+        load_model(p)
 
 
 def test_file_states_units_and_modal_values(tmp_path):

@@ -34,8 +34,8 @@ def run(args: argparse.Namespace) -> int:
     if args.model:
         from ..io.model_file import load_model
 
-        actuator, stage, _ = load_model(Path(args.model))
-        setup = paper.PaperSetup(actuator=actuator, stage=stage)
+        model = load_model(Path(args.model))
+        setup = paper.PaperSetup(actuator=model.actuator, stage=model.stage, creep=model.creep)
     out = make_output_dir(args.out, ValueError, label=f"--out {args.out}")
     json_path = Path(args.json) if args.json else out / "reproduce.json"
     if json_path.is_dir():

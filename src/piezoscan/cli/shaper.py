@@ -53,7 +53,7 @@ def _stage(args: argparse.Namespace, lines: list[str]):
     if args.model:
         from ..io.model_file import load_model
 
-        actuator, stage, _ = load_model(args.model)
+        actuator, stage, *_ = load_model(args.model)
         lines.append(f"stage from {args.model}: fn = {stage.natural_frequency_hz:.2f} Hz, "
                      f"zeta = {stage.zeta:.4f}")
         return actuator, stage

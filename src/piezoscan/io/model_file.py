@@ -1,4 +1,4 @@
-"""The model file: one TOML file holding the identified actuator and stage, with units.
+"""The model file: one TOML file holding the identified actuator, stage and creep, with units.
 
 Layout (every number SI; the units tables say so and are checked on reading)::
 
@@ -29,12 +29,20 @@ Layout (every number SI; the units tables say so and are checked on reading)::
     natural_frequency_hz = ...
     damping_ratio = ...
     dc_gain_m_per_v = ...
+    [[stage.extra_modes]]               # optional, one table per further mode (same keys)
+    a0 = ...  a1 = ...  b0 = ...  b1 = ...
+    [stage.extra_modes.modal]  ...
+
+    [creep]                             # optional: 1 + sum g_i / (tau_i s + 1)
+    time_constants_s = [0.1, 1.0, 10.0]
+    gains = [0.01, 0.01, 0.02]
+    [creep.units]  ...
 
     [[sources]]                         # the data files the model came from
     file = "loop.csv"  kind = "hysteresis"  columns = [...]  units = [...]  samples = ...
     units_from = [...]  u_limits_v = [0.0, 150.0]  forced = false  sha256 = "..."
 
-    [fit.actuator]  [fit.stage]         # fit quality: RMSE, std errors, correlations, ...
+    [fit.actuator]  [fit.stage]  [fit.creep]  # fit quality: RMSE, std errors, correlations, ...
 
 Reading then writing then reading gives the same model and metadata. A malformed file raises a
 one-line ``ValueError`` naming the key: missing, of the wrong type, unknown, or out of range.
@@ -46,10 +54,11 @@ import math
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import tomli_w
 
+from ..creep import CreepParams, creep_from_table, creep_to_table
 from ..hysteresis import DELTA_FORMS, BoucWenParams
 from ..stage import StageParams
 from ..validation import check_choice, check_finite
@@ -66,7 +75,20 @@ _MODAL = ("natural_frequency_hz", "damping_ratio", "dc_gain_m_per_v")
 _SOURCE_KEYS = {"file": str, "kind": str, "columns": list, "units": list, "samples": int,
                 "sha256": str, "through_actuator": bool, "units_from": list,
                 "u_limits_v": list, "forced": bool}
-_TOP = ("format", "version", "description", "actuator", "stage", "sources", "fit")
+_TOP = ("format", "version", "description", "actuator", "stage", "creep", "sources", "fit")
+
+
+class ModelFile(NamedTuple):
+    """What a model file holds (:func:`load_model`)."""
+
+    actuator: BoucWenParams
+    """The actuator (eq. 9)."""
+    stage: StageParams
+    """The stage axis (eq. 41), with its extra modes."""
+    metadata: dict
+    """``description``, ``sources`` (list of tables) and ``fit`` (fit quality by part)."""
+    creep: CreepParams
+    """The creep operator (none when the file has no ``[creep]`` table)."""
 
 
 class _Reader:
@@ -92,9 +114,13 @@ class _Reader:
         t = doc[key]
         if not isinstance(t, dict):
             raise self.fail(f"{where}{key}", f"expected a table, got {type(t).__name__}")
+        return self.keys(t, allowed, f"{where}{key}.")
+
+    def keys(self, t: dict, allowed: tuple[str, ...], where: str) -> dict:
+        """``t``, or the error naming its first key that is not in ``allowed``."""
         for k in t:
             if k not in allowed:
-                raise self.fail(f"{where}{key}.{k}", f"unknown key (allowed: {', '.join(allowed)})")
+                raise self.fail(f"{where}{k}", f"unknown key (allowed: {', '.join(allowed)})")
         return t
 
     def number(self, t: dict, key: str, where: str) -> float:
@@ -140,7 +166,7 @@ class _Reader:
             raise ValueError(f"model file {self.name}: {where}{exc}") from None
 
 
-def load_model(path: str | Path) -> tuple[BoucWenParams, StageParams, dict]:
+def load_model(path: str | Path) -> ModelFile:
     """Read a model file.
 
     Parameters
@@ -150,10 +176,8 @@ def load_model(path: str | Path) -> tuple[BoucWenParams, StageParams, dict]:
 
     Returns
     -------
-    actuator : BoucWenParams
-    stage : StageParams
-    metadata : dict
-        ``description``, ``sources`` (list of tables) and ``fit`` (fit quality by part).
+    ModelFile
+        ``(actuator, stage, metadata, creep)``.
 
     Raises
     ------
@@ -170,7 +194,7 @@ def load_model(path: str | Path) -> tuple[BoucWenParams, StageParams, dict]:
     return parse_model(doc, path.name)
 
 
-def parse_model(doc: dict, name: str = "<model>") -> tuple[BoucWenParams, StageParams, dict]:
+def parse_model(doc: dict, name: str = "<model>") -> ModelFile:
     """Check and convert a model document (the parsed TOML); see :func:`load_model`."""
     r = _Reader(name)
     for k in doc:
@@ -193,17 +217,22 @@ def parse_model(doc: dict, name: str = "<model>") -> tuple[BoucWenParams, StageP
     if "max_substep_v" in a:
         akw["max_substep_v"] = r.number(a, "max_substep_v", "actuator.")
     actuator = r.params(BoucWenParams, akw, "actuator.")
-    s = r.table(doc, "stage", (*STAGE_UNITS, "units", "modal"), "")
+    s = r.table(doc, "stage", (*STAGE_UNITS, "units", "modal", "extra_modes"), "")
     r.units(s, STAGE_UNITS, "stage.")
-    stage = r.params(StageParams, {k: r.number(s, k, "stage.") for k in STAGE_UNITS}, "stage.")
-    if "modal" in s:
-        m = r.table(s, "modal", _MODAL, "stage.")
-        have = _modal(stage)
-        for k in m:
-            v = r.number(m, k, "stage.modal.")
-            if not math.isclose(v, have[k], rel_tol=1e-6):
-                raise r.fail(f"stage.modal.{k}", f"{v!r} disagrees with a0, a1, b0 "
-                             f"(which give {have[k]!r}); fix or delete it")
+    modes = [_mode(r, s, "stage.")]
+    extra = s.get("extra_modes", [])
+    if not isinstance(extra, list):
+        raise r.fail("stage.extra_modes", "expected an array of tables ([[stage.extra_modes]])")
+    for i, t in enumerate(extra):
+        where = f"stage.extra_modes[{i}]."
+        if not isinstance(t, dict):
+            raise r.fail(where[:-1], "expected a table")
+        r.keys(t, (*STAGE_UNITS, "modal"), where)
+        modes.append(_mode(r, t, where))
+    stage = r.params(StageParams.from_modes, {"modes": modes}, "stage.")
+    creep = CreepParams()
+    if "creep" in doc:
+        creep = creep_from_table(doc["creep"], name)
     meta: dict[str, Any] = {}
     if "description" in doc:
         meta["description"] = r.typed(doc, "description", str, "")
@@ -228,12 +257,26 @@ def parse_model(doc: dict, name: str = "<model>") -> tuple[BoucWenParams, StageP
     if not isinstance(fit, dict):
         raise r.fail("fit", "expected a table")
     for k, v in fit.items():
-        if k not in ("actuator", "stage"):
-            raise r.fail(f"fit.{k}", "unknown key (allowed: actuator, stage)")
+        if k not in ("actuator", "stage", "creep"):
+            raise r.fail(f"fit.{k}", "unknown key (allowed: actuator, stage, creep)")
         if not isinstance(v, dict):
             raise r.fail(f"fit.{k}", "expected a table")
     meta["fit"] = {k: dict(v) for k, v in fit.items()}
-    return actuator, stage, meta
+    return ModelFile(actuator, stage, meta, creep)
+
+
+def _mode(r: _Reader, t: dict, where: str) -> StageParams:
+    """One mode of a stage table: a0..b1, checked against its derived modal table if any."""
+    mode = r.params(StageParams, {k: r.number(t, k, where) for k in STAGE_UNITS}, where)
+    if "modal" in t:
+        m = r.table(t, "modal", _MODAL, where)
+        have = _modal(mode)
+        for k in m:
+            v = r.number(m, k, f"{where}modal.")
+            if not math.isclose(v, have[k], rel_tol=1e-6):
+                raise r.fail(f"{where}modal.{k}", f"{v!r} disagrees with a0, a1, b0 "
+                             f"(which give {have[k]!r}); fix or delete it")
+    return mode
 
 
 def _modal(stage: StageParams) -> dict[str, float]:
@@ -242,7 +285,8 @@ def _modal(stage: StageParams) -> dict[str, float]:
 
 
 def model_document(
-    actuator: BoucWenParams, stage: StageParams, metadata: dict | None = None
+    actuator: BoucWenParams, stage: StageParams, metadata: dict | None = None,
+    creep: CreepParams | None = None,
 ) -> dict:
     """The TOML document (a dict) of a model; see :func:`save_model`."""
     meta = dict(metadata or {})
@@ -255,10 +299,13 @@ def model_document(
     a["max_substep_v"] = float(actuator.max_substep_v)
     a["units"] = {**ACTUATOR_UNITS, "delta": _DELTA_UNIT[actuator.delta_form]}
     doc["actuator"] = a
-    s = {k: float(getattr(stage, k)) for k in STAGE_UNITS}
+    s = _mode_table(stage)
     s["units"] = dict(STAGE_UNITS)
-    s["modal"] = _modal(stage)
+    if stage.extra_modes:
+        s["extra_modes"] = [_mode_table(m) for m in stage.extra_modes]
     doc["stage"] = s
+    if creep is not None and creep.enabled:
+        doc["creep"] = creep_to_table(creep)
     if meta.get("sources"):
         doc["sources"] = [dict(x) for x in meta["sources"]]
     if meta.get("fit"):
@@ -269,11 +316,17 @@ def model_document(
     return doc
 
 
+def _mode_table(mode: StageParams) -> dict[str, Any]:
+    """A mode's coefficients and, for people, its modal form."""
+    return {**{k: float(getattr(mode, k)) for k in STAGE_UNITS}, "modal": _modal(mode)}
+
+
 def save_model(
     path: str | Path,
     actuator: BoucWenParams,
     stage: StageParams,
     metadata: dict | None = None,
+    creep: CreepParams | None = None,
 ) -> Path:
     """Write a model file; return its path.
 
@@ -284,14 +337,16 @@ def save_model(
     actuator : BoucWenParams
         Actuator model (eq. 9).
     stage : StageParams
-        Stage axis model (eq. 41).
+        Stage axis model (eq. 41), with its extra modes.
     metadata : dict, optional
         ``description`` (str), ``sources`` (list of dicts with ``file`` and optionally
         ``kind``, ``columns``, ``units``, ``samples``, ``sha256``, ``through_actuator``) and
         ``fit`` (``{"actuator": {...}, "stage": {...}}`` of plain numbers, strings and lists).
+    creep : CreepParams, optional
+        The creep operator, written as a ``[creep]`` table when it has terms.
     """
     path = Path(path)
-    doc = model_document(actuator, stage, metadata)
+    doc = model_document(actuator, stage, metadata, creep)
     text = tomli_w.dumps(doc)
     parse_model(tomllib.loads(text), path.name)  # never write a file we cannot read back
     path.write_text(text)

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..amplifier import AmplifierParams
 from ..control.feedforward import FeedforwardParams
+from ..creep import CreepParams
 from ..hysteresis import BoucWenParams
 from ..loop import LoopConfig, LoopResult, open_loop_gain, simulate
 from ..metrics import exclude_after
@@ -61,6 +62,7 @@ from .scenario_schema import (
 from .scenario_sections import (
     bouc_wen_kwargs,
     build,
+    creep_params,
     model_file_params,
     observer_params,
     pid_params,
@@ -252,12 +254,16 @@ def _check_window(ctx: Context, window: tuple[float, float], duration: float) ->
 
 def _plant(
     ctx: Context, checked: dict[str, Any], sec: dict[str, dict]
-) -> tuple[StageParams, BoucWenParams, dict[str, Any] | None]:
-    """Stage, actuator and model-file metadata: from ``model.file`` or the two tables."""
+) -> tuple[StageParams, BoucWenParams, CreepParams, dict[str, Any] | None]:
+    """Stage, actuator, creep and model-file metadata: from ``model.file`` or the tables.
+
+    The ``[creep]`` table may go beside a model file that has no creep of its own.
+    """
+    creep = creep_params(ctx, sec["creep"])
     if "file" not in sec["model"]:
         stage = stage_params(ctx, sec["stage"])
         actuator = build(ctx, "actuator", BoucWenParams, **bouc_wen_kwargs(sec["actuator"]))
-        return stage, actuator, None
+        return stage, actuator, creep, None
     for name in ("stage", "actuator"):
         extra = [k for k in sec[name] if not (name == "actuator" and k in INTEGRATION_KEYS)]
         if extra:
@@ -267,11 +273,15 @@ def _plant(
                 "allowed beside it: actuator.substeps, actuator.max_substep_v",
                 key,
             )
-    actuator, stage, metadata = model_file_params(ctx, checked)
+    actuator, stage, metadata, model_creep = model_file_params(ctx, checked)
+    if model_creep.enabled and sec["creep"]:
+        key = f"creep.{next(iter(sec['creep']))}"
+        raise ctx.error(f"{key} conflicts with model.file, which gives the creep; allowed: "
+                        "one of the two", key)
     integration = {k: v for k, v in sec["actuator"].items() if k in INTEGRATION_KEYS}
     if integration:
         actuator = build(ctx, "actuator", replace, actuator, **integration)
-    return stage, actuator, metadata
+    return stage, actuator, model_creep if model_creep.enabled else creep, metadata
 
 
 def _shaper_model(ctx: Context, sh: dict[str, Any], stage: StageParams) -> StageParams | None:
@@ -291,7 +301,7 @@ def _loop_config(
 ) -> tuple[LoopConfig, dict[str, Any] | None]:
     """The loop's configuration from the checked tables, and the model file's metadata."""
     run = sec["run"]
-    stage, actuator, metadata = _plant(ctx, checked, sec)
+    stage, actuator, creep, metadata = _plant(ctx, checked, sec)
     amplifier = build(ctx, "amplifier", AmplifierParams, **sec["amplifier"])
     sh = sec["shaper"]
     ctl = sec["controller"]
@@ -299,6 +309,7 @@ def _loop_config(
         ctx, "run", LoopConfig,
         sample_rate_hz=run.get("sample_rate_hz", LoopConfig.sample_rate_hz),
         stage=stage,
+        creep=creep,
         actuator=actuator,
         observer=observer_params(ctx, sec["observer"], actuator),
         amplifier=amplifier,
@@ -309,6 +320,7 @@ def _loop_config(
         shaper=sh.get("type", "zvd"),
         shaper_model=_shaper_model(ctx, sh, stage),
         shaper_method=sh.get("method", "split"),
+        shaper_modes=sh.get("modes", "all"),
         shaper_tolerance=sh.get("vibration_tolerance"),
         linearize=sec["observer"].get("linearize", True),
     )

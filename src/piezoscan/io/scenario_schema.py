@@ -15,7 +15,8 @@ from typing import Any
 from .. import validation as lim
 from ..bouc_wen_forms import DELTA_FORMS
 from ..control.registry import CONTROLLER_NAMES
-from ..loop import SHAPER_NAMES
+from ..creep import LOG_CREEP_GAMMA
+from ..loop import SHAPER_MODES, SHAPER_NAMES
 from ..references import REFERENCE_KINDS
 from ..shaping.digitizing import DIGITIZE_METHODS
 from ..shaping.insensitive import VIBRATION_TOLERANCE
@@ -120,6 +121,19 @@ SCHEMA: dict[str, Any] = {
         "stiffness_n_per_m": number_in(lim.STIFFNESS_N_PER_M),
         "magnification": number_in(lim.MAGNIFICATION),
         "force_per_volt_n_per_v": number_in(lim.FORCE_PER_VOLT_N_PER_V),
+        "extra_modes": [{
+            "natural_frequency_hz": number_in(lim.NATURAL_FREQUENCY_HZ),
+            "damping_ratio": _ZETA,
+            "dc_gain_um_per_v": number_in(lim.DC_GAIN_M_PER_V, UM_PER_M, "um/V"),
+            "b1": number_in(lim.DISTURBANCE_GAIN),
+        }],
+    },
+    "creep": {
+        "time_constants_s": NumbersSpec(number_in(lim.CREEP_TIME_CONSTANT_S)),
+        "gains": NumbersSpec(number_in(lim.CREEP_GAIN)),
+        "gamma_per_decade": number_in(LOG_CREEP_GAMMA),
+        "t_min_s": number_in(lim.CREEP_TIME_CONSTANT_S),
+        "t_max_s": number_in(lim.CREEP_TIME_CONSTANT_S),
     },
     "actuator": dict(_BOUC_WEN_KEYS),
     "observer": {
@@ -145,6 +159,7 @@ SCHEMA: dict[str, Any] = {
         "design_frequency_hz": number_in(lim.NATURAL_FREQUENCY_HZ),
         "design_damping_ratio": _ZETA,
         "vibration_tolerance": number_in(VIBRATION_TOLERANCE),
+        "modes": ChoiceSpec(SHAPER_MODES),
     },
     "controller": {
         "type": ChoiceSpec(CONTROLLER_NAMES),
@@ -191,7 +206,8 @@ SCHEMA: dict[str, Any] = {
         "plots": BoolSpec(),
     },
 }
-"""Every section and key a scenario may hold (nested dicts are sub-tables)."""
+"""Every section and key a scenario may hold (nested dicts are sub-tables; a list of one dict
+is an array of tables, ``[[section.key]]``, each checked against that dict)."""
 
 
 def _all_keys(schema: dict[str, Any], prefix: str = "") -> list[str]:
@@ -199,6 +215,8 @@ def _all_keys(schema: dict[str, Any], prefix: str = "") -> list[str]:
     for k, v in schema.items():
         path = f"{prefix}{k}"
         out.append(path)
+        if isinstance(v, list):
+            v = v[0]
         if isinstance(v, dict):
             out.extend(_all_keys(v, path + "."))
     return out
@@ -288,6 +306,8 @@ def schema_of(dotted: str) -> Any:
     """The spec (or sub-table dict) of a dotted key of :data:`SCHEMA`; None if unknown."""
     node: Any = SCHEMA
     for part in dotted.split("."):
+        if isinstance(node, list):  # an array of tables: the spec of its tables
+            node = node[0]
         if not isinstance(node, dict) or part not in node:
             return None
         node = node[part]
@@ -303,7 +323,9 @@ def check_table(
         if key not in schema:
             _unknown(ctx, prefix, key, value, list(schema))
         spec = schema[key]
-        if isinstance(spec, dict):
+        if isinstance(spec, list):
+            out[key] = _check_tables(ctx, value, spec[0], dotted)
+        elif isinstance(spec, dict):
             if not isinstance(value, dict):
                 raise ctx.error(
                     f"{dotted} = {show(value)} must be a table: write it as a [{dotted}] "
@@ -323,6 +345,14 @@ def check_table(
             except InvalidValueError as exc:
                 raise ctx.bad_value(dotted, value, spec, str(exc)) from None
     return out
+
+
+def _check_tables(ctx: Context, value: Any, schema: dict[str, Any], dotted: str) -> list[dict]:
+    """An array of tables (``[[dotted]]``), each checked against ``schema``."""
+    if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
+        raise ctx.error(f"{dotted} = {show(value)} must be an array of tables: write each as a "
+                        f"[[{dotted}]] section", dotted)
+    return [check_table(ctx, t, schema, f"{dotted}[{i}].") for i, t in enumerate(value)]
 
 
 def build(ctx: Context, section: str, factory: Any, *args: Any, **kwargs: Any) -> Any:

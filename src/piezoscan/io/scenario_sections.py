@@ -16,17 +16,39 @@ import numpy as np
 from ..amplifier import AmplifierParams
 from ..control.pid import PIDParams
 from ..control.rmrac import PAPER_GAINS, RMRACParams
+from ..creep import CreepParams
 from ..hysteresis import BoucWenParams
 from ..references import ReferenceSpec
 from ..sensor import SensorParams
 from ..stage import StageParams
 from ..units import NM_PER_M, PER_M, UM_PER_M
 from .csv_table import read_matrix
-from .model_file import load_model
+from .model_file import ModelFile, load_model
 from .scenario_schema import REFERENCE_USES, SCHEMA, STAGE_FORMS, Context, build
 
 
 def stage_params(ctx: Context, sec: dict[str, Any]) -> StageParams:
+    """The ``[stage]`` table's axis: its dominant mode in one of three forms, and the modes of
+    its ``[[stage.extra_modes]]`` tables (modal form)."""
+    sec = dict(sec)
+    extra = sec.pop("extra_modes", [])
+    dominant = _dominant_mode(ctx, sec)
+    if not extra:
+        return dominant
+    modes = [dominant]
+    for i, t in enumerate(extra):
+        key = f"stage.extra_modes[{i}]"
+        missing = [k for k in STAGE_FORMS["modal"] if k not in t]
+        if missing:
+            raise ctx.error(f"{key}.{missing[0]} is missing; an extra mode needs all of "
+                            f"{', '.join(STAGE_FORMS['modal'])}", f"{key}.{missing[0]}")
+        modes.append(build(ctx, key, StageParams.from_modal, t["natural_frequency_hz"],
+                           t["damping_ratio"], t["dc_gain_um_per_v"] / UM_PER_M,
+                           t.get("b1", 0.0)))
+    return build(ctx, "stage", StageParams.from_modes, modes)
+
+
+def _dominant_mode(ctx: Context, sec: dict[str, Any]) -> StageParams:
     used = [f for f, keys in STAGE_FORMS.items() if any(k in sec for k in keys)]
     if len(used) > 1:
         first = {f: next(k for k in STAGE_FORMS[f] if k in sec) for f in used}
@@ -115,15 +137,37 @@ def pid_params(ctx: Context, sec: dict[str, Any], amplifier: AmplifierParams) ->
     return build(ctx, "controller.pid", PIDParams, **kw)
 
 
-def model_file_params(ctx: Context, checked: dict[str, Any]) -> tuple[Any, Any, dict[str, Any]]:
-    """(actuator, stage, metadata) of the scenario's ``model.file``."""
+def model_file_params(ctx: Context, checked: dict[str, Any]) -> ModelFile:
+    """What the scenario's ``model.file`` holds (its metadata copied)."""
     key = "model.file"
     path = ctx.path(key, checked["model"]["file"])
     try:
-        actuator, stage, metadata = load_model(path)
+        model = load_model(path)
     except (ValueError, OSError, KeyError, TypeError) as exc:
         raise ctx.error(f"{key} = \"{checked['model']['file']}\": {exc}", key) from None
-    return actuator, stage, dict(metadata or {})
+    return model._replace(metadata=dict(model.metadata or {}))
+
+
+def creep_params(ctx: Context, sec: dict[str, Any]) -> CreepParams:
+    """The ``[creep]`` table's operator: its terms, or a logarithmic law (none when empty)."""
+    terms = [k for k in ("time_constants_s", "gains") if k in sec]
+    law = [k for k in ("gamma_per_decade", "t_min_s", "t_max_s") if k in sec]
+    if terms and law:
+        raise ctx.error(f"creep.{terms[0]} and creep.{law[0]} mix two ways of giving the creep; "
+                        "allowed: time_constants_s and gains, or gamma_per_decade (with "
+                        "t_min_s, t_max_s)", f"creep.{law[0]}")
+    if law:
+        if "gamma_per_decade" not in sec:
+            raise ctx.error("creep.gamma_per_decade is missing; t_min_s and t_max_s go with it",
+                            "creep.gamma_per_decade")
+        return build(ctx, "creep", CreepParams.from_log_law, sec["gamma_per_decade"],
+                     sec.get("t_min_s", 0.1), sec.get("t_max_s", 10.0))
+    if len(terms) == 1:
+        other = "gains" if terms[0] == "time_constants_s" else "time_constants_s"
+        raise ctx.error(f"creep.{other} is missing; creep.{terms[0]} needs it (one gain per "
+                        "time constant)", f"creep.{other}")
+    return build(ctx, "creep", CreepParams, tuple(sec.get("time_constants_s", ())),
+                 tuple(sec.get("gains", ())))
 
 
 def reference_spec(ctx: Context, sec: dict[str, Any]) -> ReferenceSpec:
