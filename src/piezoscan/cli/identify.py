@@ -1,7 +1,8 @@
 """``piezoscan identify``: fit the actuator or the stage to a measured record, write a model.
 
 One run fits one part: ``--kind hysteresis`` the actuator (eq. 9) from a voltage/displacement
-loop, ``--kind step`` or ``--kind frf`` the stage (eq. 41). The other part comes from ``--model``
+loop, ``--kind step`` or ``--kind frf`` the stage (eq. 41), ``--kind creep`` the creep operator
+from a step held for seconds (``piezoscan excite hold``). The other part comes from ``--model``
 (a model file written before, e.g. by the previous run) or is the paper's. The model file
 records the data files (with the columns and units read, and where each unit came from) and
 the fit quality of each part; a PNG of data against fit is written beside it.
@@ -24,8 +25,9 @@ from pathlib import Path
 from ..bouc_wen_forms import DELTA_FORMS
 from .scan import emit
 
-KINDS = ("hysteresis", "step", "frf")
-"""What ``--kind`` fits: the actuator from a loop, or the stage from a step or an FRF."""
+KINDS = ("hysteresis", "step", "frf", "creep")
+"""What ``--kind`` fits: the actuator from a loop, the stage from a step or an FRF, or the
+creep from a held step."""
 _FORCE_HINT = "; check --units (or --u-min/--u-max), or fit anyway with --force"
 
 
@@ -44,7 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
       help="what to fit (default hysteresis). hysteresis: the displacement is "
            "read as the actuator's; measured at the stage instead, the parameters "
            "come out in stage units (kv = static gain of the stage, about 1.98 x "
-           "eq. 9 for the paper's platform) and control the same loop")
+           "eq. 9 for the paper's platform) and control the same loop. creep: the "
+           "creep operator from a step held for seconds (piezoscan excite hold)")
     a("--out", required=True, metavar="MODEL.toml", help="model file to write")
     a("--model", metavar="BASE.toml",
       help="model file supplying the part not fitted (default: the paper's)")
@@ -68,6 +71,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--force", action="store_true",
       help="fit a record that looks implausible for a piezo rig (drive outside the "
            "amplifier limits, displacement span over 1 mm)")
+    a("--skip", type=float, metavar="S",
+      help="creep: seconds after the step left out while the stage vibrates (default 0.03)")
+    a("--terms", type=int, metavar="N",
+      help="creep: number of time constants, 1-8 (default: one a decade the hold resolves)")
+    a("--creep-method", choices=("free", "fixed"),
+      help="creep: fit the time constants too (free, default) or only the gains on "
+           "log-spaced fixed time constants")
     a("--modes", default="1", metavar="N|auto",
       help="frf: modes to fit (1 to 8, default 1), or auto: every resonance peak of |H| "
            "at least 6 dB over its neighbouring floors")
@@ -100,6 +110,15 @@ def _check_options(args: argparse.Namespace) -> tuple[Path, Path | None]:
             check_range(f"--{name.replace('_', '-')}", value, 0.0, 1e6)
             if args.kind != "frf":
                 raise ValueError(f"--{name.replace('_', '-')} applies to --kind frf only")
+    for name in ("skip", "terms", "creep_method"):
+        if getattr(args, name) is not None and args.kind != "creep":
+            raise ValueError(f"--{name.replace('_', '-')} applies to --kind creep only")
+    if args.skip is not None:
+        check_range("--skip", args.skip, 0.0, 1e4)
+    if args.terms is not None:
+        from ..validation import MAX_CREEP_TERMS
+
+        check_int_range("--terms", args.terms, 1, MAX_CREEP_TERMS)
     out = _output_path("--out", args.out, None)
     _check_frf_options(args, out)
     if args.no_plot:
@@ -234,6 +253,38 @@ def _write_frf(fit, path: str, lines: list[str]) -> None:
     lines.append(f"wrote {path} ({int(keep.sum())} frequencies)")
 
 
+def _fit_creep(rec, args: argparse.Namespace, meta: dict, lines: list[str]):
+    """Fit the creep operator to a held step; report into ``lines``; return the fit."""
+    from ..identify.creep_fit import fit_creep
+    from ..units import NM_PER_M, UM_PER_M
+
+    fit = fit_creep(rec, args.terms, skip=0.03 if args.skip is None else args.skip,
+                    method=args.creep_method or "free")
+    meta["fit"]["creep"] = fit.quality()
+    c, e = fit.params, fit.std_errors
+    lines.append(f"creep (1 + sum g_i / (tau_i s + 1), {fit.method} time constants) from a "
+                 f"{fit.step_v:.4g} V step held {fit.hold:.4g} s, {rec.n} samples, skip "
+                 f"{fit.skip:g} s:")
+    for i, (tau, g) in enumerate(zip(c.time_constants_s, c.gains, strict=True)):
+        lines.append(f"  tau{i} = {tau:.6g} +- {e['time_constants_s'][i]:.3g} s, "
+                     f"g{i} = {g:.6g} +- {e['gains'][i]:.3g}")
+    lines.append(f"  creep at DC {100 * fit.creep_fraction:.4g} +- "
+                 f"{100 * e['creep_fraction']:.2g} % of the fast response "
+                 f"({fit.fast_gain * UM_PER_M:.6g} µm/V); RMSE {fit.rmse * NM_PER_M:.3g} nm, "
+                 f"noise before the step {fit.noise_rms * NM_PER_M:.3g} nm rms")
+    return fit
+
+
+def _save(out: Path, actuator, stage, meta: dict, creep) -> None:
+    """Write the model file, with its ``[creep]`` table when a creep fit gave one."""
+    from ..io.model_file import save_model
+
+    if creep is None:
+        save_model(out, actuator, stage, meta)
+    else:
+        save_model(out, actuator, stage, meta, creep=creep)
+
+
 def run(args: argparse.Namespace) -> int:
     """Check the paths, read, check, fit, report, and write the model file and the figure.
 
@@ -241,7 +292,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from ..hysteresis import BoucWenParams
     from ..identify.data import check_plausible, parse_list, read_record, validate
-    from ..io.model_file import load_model, save_model
+    from ..io.model_file import load_model
     from ..stage import StageParams
 
     out, png = _check_options(args)
@@ -260,26 +311,31 @@ def run(args: argparse.Namespace) -> int:
     source = {"file": str(data), "kind": args.kind, **rec.settings(), "sha256": _sha256(data),
               "u_limits_v": [args.u_min, args.u_max], "forced": bool(args.force)}
     lines: list[str] = []
+    creep = None
     if args.kind == "hysteresis":
         fit = _fit_actuator(rec, args, meta, lines)
         actuator = fit.params
+    elif args.kind == "creep":
+        fit = _fit_creep(rec, args, meta, lines)
+        creep = fit.params
     else:
         fit = _fit_stage(rec, args, actuator, stage, meta, source, lines)
         stage = fit.params
     for p in fit.poorly_determined:
         lines.append(f"  poorly determined: {p}")
-    replaced = ("hysteresis",) if args.kind == "hysteresis" else ("step", "frf")
+    replaced = {"hysteresis": ("hysteresis",), "creep": ("creep",)}.get(args.kind,
+                                                                      ("step", "frf"))
     meta["sources"] = [s for s in meta.get("sources", []) if s.get("kind") not in replaced]
     meta["sources"].append(source)
-    save_model(out, actuator, stage, meta)
+    _save(out, actuator, stage, meta, creep)
     lines.append(f"wrote {out}")
     if args.frf_out:
         _write_frf(fit, args.frf_out, lines)
     if png is not None:
         from .. import plots
 
-        figure = (plots.hysteresis_fit_figure(fit) if args.kind == "hysteresis"
-                  else plots.stage_fit_figure(fit))
+        figure = {"hysteresis": plots.hysteresis_fit_figure,
+                  "creep": plots.creep_fit_figure}.get(args.kind, plots.stage_fit_figure)(fit)
         plots.save(figure, png)
         lines.append(f"wrote {png}")
     emit(lines)
