@@ -114,6 +114,15 @@ def test_latency_without_the_delay_term_biases_the_damping_and_is_flagged(record
     assert not fixed.delay_fitted and "delay" not in fixed.std_errors
 
 
+def test_auto_on_the_papers_single_mode_finds_one_and_agrees_with_the_single_mode_fit():
+    _, u = generate("multisine", FS)
+    rec = record((PAPER,), u, late=1)
+    auto, one = fit_frf(rec, modes="auto"), fit_frf(rec)
+    assert len(auto.modes) == 1 and auto.params.n_modes == 1 and auto.warnings == []
+    assert (auto.wn, auto.zeta, auto.gain, auto.delay) == pytest.approx(
+        (one.wn, one.zeta, one.gain, one.delay), rel=1e-8)
+
+
 def test_zoh_frf_of_several_modes_is_the_sum_and_python_control_c2d_of_the_stage():
     f = np.array([10.0, 800.0, 1275.0, 3200.0, 6000.0, 20e3])
     modes = (PAPER, SECOND, THIRD)
