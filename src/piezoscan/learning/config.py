@@ -42,7 +42,7 @@ class LearningParams:
         :mod:`piezoscan.learning.repetitive`).
     pre_lines : int
         Lines run before the image with learning on, added to the scan's settling lines
-        (0-1000; default 10): the image is taken after learning.
+        (0-1000; default 20): the image is taken after learning.
     design : LoopConfig, optional
         The model the learning filter is designed from (default the X axis that runs: a
         perfect model of the stage; give another to study model errors).
@@ -56,7 +56,7 @@ class LearningParams:
     mode: str = "none"
     ilc: ILCParams = field(default_factory=ILCParams)
     repetitive: Any = None
-    pre_lines: int = 10
+    pre_lines: int = 20
     design: LoopConfig | None = None
 
     def __post_init__(self) -> None:

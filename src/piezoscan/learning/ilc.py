@@ -42,6 +42,7 @@ Array layout
 ``s`` (state, float)::
 
     s[S_COUNT]                 samples seen (the learning starts at p[P_K0])
+    s[S_J]                     the sample of the period the next sample is (0 to N - 1)
     s[S_U:S_U + N]             u_ff, the correction of each sample of the period, V
     s[S_U + N:S_U + 2 N]       e, the error of each sample of the current period, m
 """
@@ -55,11 +56,12 @@ import numpy as np
 
 from .._jit import njit
 from ..validation import Interval, check_choice, check_int_range
+from .model import evaluate, frequency_response
 
 P_N, P_K0, P_NQ, P_LB, P_LA = range(5)
 P_TAPS = 5
-S_COUNT = 0
-S_U = 1
+S_COUNT, S_J = 0, 1
+S_U = 2
 
 FORMS = ("inverse", "lead")
 """Forms of the learning filter L: the regularised model inverse, or a gain and a lead."""
@@ -177,8 +179,7 @@ def _inverse_taps(params: ILCParams, T, sample_rate_hz: float) -> tuple[np.ndarr
         raise ValueError(f"l_bandwidth_hz = {params.l_bandwidth:g} Hz needs {2 * half + 1} "
                          f"taps; allowed: at most {2 * MAX_HALF_TAPS + 1}")
     n_fft = 1 << max(12, int(math.ceil(math.log2(16 * half))))
-    z = np.exp(2j * np.pi * np.arange(n_fft) / n_fft)
-    t = np.asarray(T(z), dtype=complex).reshape(n_fft)
+    t = frequency_response(T, n_fft)
     reg = params.regularization * float(np.max(np.abs(t)))
     f = np.fft.fftfreq(n_fft, 1.0 / sample_rate_hz)
     sigma_f = params.l_bandwidth / math.sqrt(math.log(2.0))
@@ -200,7 +201,7 @@ def _lead_taps(params: ILCParams, T, sample_rate_hz: float) -> tuple[np.ndarray,
     """
     fc = params.q_cutoff_hz
     f = np.linspace(fc / 64.0, fc, 64)
-    t = np.asarray(T(np.exp(2j * np.pi * f / sample_rate_hz)), dtype=complex).reshape(64)
+    t = evaluate(T, np.exp(2j * np.pi * f / sample_rate_hz))
     lead = params.lead_samples
     if lead is None:
         lead = max(1, int(round(-np.angle(t[-1]) / (2.0 * np.pi * fc / sample_rate_hz))))
@@ -268,7 +269,7 @@ def convergence_factor(p: np.ndarray, T, sample_rate_hz: float) -> tuple[float, 
     q, nq, l_taps, lb = filters(p)
     f = np.arange(n // 2 + 1) * sample_rate_hz / n
     z = np.exp(2j * np.pi * f / sample_rate_hz)
-    t = np.asarray(T(z), dtype=complex).reshape(f.shape[0])
+    t = evaluate(T, z)
     qf = fir_response(q, nq, f, sample_rate_hz)
     lf = fir_response(l_taps, lb, f, sample_rate_hz)
     rho = np.abs(qf * (1.0 - lf * t))
@@ -276,18 +277,22 @@ def convergence_factor(p: np.ndarray, T, sample_rate_hz: float) -> tuple[float, 
 
 
 @njit(cache=True, inline="always")
-def _periodic_dot(taps, before, x, j, n):
-    """sum_i taps[i] x[(j - before + i) mod n], in the order of i."""
-    start = j - before
-    acc = 0.0
-    if start >= 0 and start + taps.shape[0] <= n:
-        for i in range(taps.shape[0]):
-            acc += taps[i] * x[start + i]
-    else:
-        for i in range(taps.shape[0]):
-            idx = (start + i) % n
-            acc += taps[i] * x[idx]
-    return acc
+def _periodic_fir(taps, before, x, out):
+    """out[j] += sum_i taps[i] x[(j - before + i) mod n] for every j, taps in order.
+
+    The loop over the taps is outside and the loop over the samples inside (an axpy on a
+    periodic extension of ``x``, which vectorises); each ``out[j]`` adds its terms in the
+    order of the taps, so a C twin with the same loops gives the same bits.
+    """
+    n = x.shape[0]
+    m = taps.shape[0]
+    ext = np.empty(n + m - 1)
+    for t in range(n + m - 1):
+        ext[t] = x[(t - before) % n]
+    for i in range(m):
+        c = taps[i]
+        for j in range(n):
+            out[j] += c * ext[j + i]
 
 
 @njit(cache=True)
@@ -297,16 +302,13 @@ def ilc_update(p, u_ff, e):
     ``u_ff`` (V) and ``e`` (m) are the N values of one period; ``u_ff`` is updated in place and
     ``e`` is used as the work buffer (it holds u_ff + L e afterwards).
     """
-    n = u_ff.shape[0]
     nq, lb, la = int(p[P_NQ]), int(p[P_LB]), int(p[P_LA])
     q = p[P_TAPS:P_TAPS + 2 * nq + 1]
     l_taps = p[P_TAPS + 2 * nq + 1:P_TAPS + 2 * nq + 1 + lb + la + 1]
-    for j in range(n):
-        u_ff[j] += _periodic_dot(l_taps, lb, e, j, n)
-    for j in range(n):
-        e[j] = u_ff[j]
-    for j in range(n):
-        u_ff[j] = _periodic_dot(q, nq, e, j, n)
+    _periodic_fir(l_taps, lb, e, u_ff)
+    e[:] = u_ff
+    u_ff[:] = 0.0
+    _periodic_fir(q, nq, e, u_ff)
 
 
 @njit(cache=True, inline="always")
@@ -318,15 +320,17 @@ def ilc_step(p, s, e):
     """
     count = s[S_COUNT]
     s[S_COUNT] = count + 1.0
-    k = int(count) - int(p[P_K0])
-    if k < 0:
+    if count < p[P_K0]:
         return 0.0
     n = int(p[P_N])
-    j = k % n
+    j = int(s[S_J])
     u = s[S_U + j]
     s[S_U + n + j] = e
-    if j == n - 1:
+    j += 1
+    if j == n:
+        j = 0
         ilc_update(p, s[S_U:S_U + n], s[S_U + n:S_U + 2 * n])
+    s[S_J] = float(j)
     return u
 
 

@@ -70,12 +70,21 @@ def sensor_tf(config: LoopConfig):
 
 
 def stage_ss(config: LoopConfig):
-    """P(z): the stage (eq. 41, every mode) from its drive v (V) to X (m), exact ZOH."""
+    """P(z): the stage (eq. 41, every mode) from its drive v (V) to X (m), exact ZOH.
+
+    The modes' ZOH blocks are the loop's own (``StageParams.discretize``), block-diagonal,
+    X the sum of the modes' positions.
+    """
     import control as ct
 
-    A, B, C, D = config.stage.matrices()
-    B, D = np.asarray(B)[:, :1], np.asarray(D)[:, :1]
-    return ct.c2d(ct.ss(A, B, C, D), config.sample_time, method="zoh")
+    Ad, Bd = config.stage.discretize(config.sample_time)
+    n = Ad.shape[0]
+    A = np.zeros((n, n))
+    for i in range(0, n, 2):
+        A[i:i + 2, i:i + 2] = Ad[i:i + 2]
+    C = np.zeros((1, n))
+    C[0, ::2] = 1.0
+    return ct.ss(A, Bd[:, :1], C, [[0.0]], config.sample_time)
 
 
 def closed_loop(config: LoopConfig):
@@ -93,10 +102,29 @@ def closed_loop(config: LoopConfig):
     return ct.feedback(forward, feedback_tf(config), sign=+1)
 
 
-def frequency_response(system, n_fft: int, dt: float) -> np.ndarray:
-    """The response of a discrete ``system`` at the ``n_fft`` DFT frequencies k / (n_fft dt)."""
-    z = np.exp(2j * np.pi * np.arange(n_fft) / n_fft)
-    return np.asarray(system(z), dtype=complex).reshape(n_fft)
+def evaluate(system, z: np.ndarray) -> np.ndarray:
+    """The SISO discrete ``system`` at the complex points ``z``, vectorised.
+
+    T(z) = C (z I - A)^-1 B + D through the eigenvectors of A (one decomposition for every
+    point; python-control's ``system(z)`` solves once per point, which costs more than the
+    scan it designs for).
+    """
+    import control as ct
+
+    ss = ct.ss(system)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
+    z = np.asarray(z, dtype=complex)
+    if A.shape[0] == 0:
+        return np.full(z.shape, D[0, 0], dtype=complex)
+    lam, V = np.linalg.eig(A)
+    left = (C @ V).ravel()
+    right = np.linalg.solve(V, B).ravel()
+    return (left * right) @ (1.0 / (z.ravel()[None, :] - lam[:, None])) + D[0, 0]
 
 
-__all__ = ["closed_loop", "feedback_tf", "frequency_response", "sensor_tf", "stage_ss"]
+def frequency_response(system, n_fft: int) -> np.ndarray:
+    """The response of a discrete ``system`` at the ``n_fft`` DFT frequencies k fs / n_fft."""
+    return evaluate(system, np.exp(2j * np.pi * np.arange(n_fft) / n_fft))
+
+
+__all__ = ["closed_loop", "evaluate", "feedback_tf", "frequency_response", "sensor_tf", "stage_ss"]
