@@ -129,6 +129,16 @@ def test_no_creep_is_said_so():
     assert any("no creep identified" in w for w in fit.warnings), fit.warnings
 
 
+def test_creep_against_the_step_is_warned():
+    # a displacement falling back by 5 % over 2 s time constant: no non-negative gain fits it
+    t = np.arange(20000) * 1e-3
+    u = np.where(t >= 0.5, 50.0, 0.0)
+    x = np.where(t >= 0.5, 1e-5 * (1 - 0.05 * -np.expm1(-(t - 0.5) / 2.0)), 0.0)
+    x = x + np.random.default_rng(0).normal(0.0, 1e-9, t.shape[0])
+    fit = fit_creep(Record(t, u, x))
+    assert any("falls back by" in w for w in fit.warnings), fit.warnings
+
+
 def test_records_that_are_not_one_held_step_are_refused():
     t = np.arange(5000) / RATE
     flat = Record(t, np.full(5000, 10.0), np.zeros(5000))

@@ -469,6 +469,12 @@ def _warnings(fit: CreepFit, resid: np.ndarray, info: dict) -> list[str]:
         out.append(f"the residual over the first {w * info['dt'] * 1e3:.3g} ms after skip is "
                    f"{start * 1e9:.3g} nm rms, {start / max(rest, 1e-300):.3g} x the rest: the "
                    "stage still rings there, or a faster creep term is missing; raise skip")
+    y = info["sign"] * fit.record.x[info["ks"]:info["k1"]]
+    m = max(1, y.shape[0] // 10)
+    fall = float(np.mean(y[:m]) - np.mean(y[-m:]))
+    if fall > 3.0 * max(fit.noise_rms, fit.rmse / 3.0, 1e-15):
+        out.append(f"the displacement falls back by {fall * 1e9:.3g} nm during the hold: creep "
+                   "against the step is not described by the model's non-negative gains")
     if info["dropped"]:
         out.append("time constants dropped with zero gain: " + ", ".join(
             f"{v:.3g} s" for v in info["dropped"]))
