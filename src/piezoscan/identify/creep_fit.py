@@ -32,8 +32,9 @@ Warnings (:attr:`CreepFit.warnings`) say when the record cannot support the fit:
 constant over half the hold, or over 10 % of the creep coming in the second half of the hold
 (the step has not settled: creep slower than the hold is not seen, hold it longer), a time
 constant at a bound of the search, a residual after ``skip`` that is still ringing, a
-displacement drifting before the step (an earlier move still creeping), terms dropped with
-zero gain, a creep within three standard errors of zero.
+displacement drifting before the step (an earlier move still creeping), or falling back
+during the hold (creep against the step), terms dropped with zero gain, a creep within three
+standard errors of zero.
 """
 
 from __future__ import annotations
