@@ -73,6 +73,7 @@ void pz_sil_replay(pz_ctrl *c, long n, const double *x_d, const double *y, doubl
     for (k = 0; k < n; k++) {
         u_a[k] = pz_step(c, x_d[k], y[k]);
         saturated[k] = (double)pz_saturated(c);
+        pz_learning_end_period(c); /* ILC: the update after a line pair; else nothing */
     }
 }
 
@@ -90,6 +91,7 @@ void pz_sil_last(const pz_ctrl *c, double out[4])
 double pz_sil_step(pz_ctrl *c, double x_d, double y, double rec[8])
 {
     double u_a = pz_step(c, x_d, y);
+    pz_learning_end_period(c);
     pz_sil_last(c, rec);
     pz_get_gains(c, rec + 4);
     rec[7] = (double)pz_saturated(c);

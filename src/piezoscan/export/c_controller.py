@@ -12,17 +12,22 @@ globals but the constants, every state in one struct the user allocates. The int
     void   pz_get_gains(const pz_ctrl *c, double phi[3]);  RMRAC phi0..phi2 (zeros otherwise)
     void   pz_set_gains(pz_ctrl *c, const double phi[3]);  warm start from adapted gains
     int    pz_saturated(const pz_ctrl *c);   1 if the last output hit an amplifier limit
+    int    pz_learning_end_period(pz_ctrl *c);  ILC: the update after a line pair (else 0)
 
-In ``float`` the parameters, states and arithmetic are ``float``; the interface stays
+With learning on (:mod:`.c_learning`), ``pz_step`` adds the learning voltage and ``pz_ctrl``
+holds the stored correction or delay line (``PZ_LEARN_BYTES``). In ``float`` the parameters,
+states and arithmetic are ``float``; the interface stays
 ``double`` (converted at the boundary).
 """
 
 from __future__ import annotations
 
+import textwrap
 from dataclasses import dataclass
 
 from .. import __version__
 from ..chain import ControllerChain
+from .c_learning import INIT_CODE, NO_LEARNING_END_PERIOD, STRUCT_FIELDS, LearningExport
 from .c_source import c_array, c_functions, c_number, layout_enums, precision_prelude
 
 HEADER_NAME = "piezoscan_ctrl.h"
@@ -53,14 +58,38 @@ def _describe(chain: ControllerChain, precision: str, origin: str) -> str:
     )
 
 
-def controller_header(chain: ControllerChain, precision: str, origin: str) -> str:
+def _learning_comment(learning: LearningExport | None, precision: str) -> str:
+    if learning is None:
+        return ""
+    text = f"Learning: {learning.describe(precision)}."
+    if learning.ilc:
+        text += (" After the pz_step of a line pair's last sample, pz_learning_end_period(&c) "
+                 "runs the ILC update: call it after every pz_step, before the next one.")
+    text += " Allocate pz_ctrl statically (static pz_ctrl c;): it holds the learning's memory."
+    return "".join("\n * " + line for line in textwrap.wrap(text, 92))
+
+
+def _learning_header(learning: LearningExport | None, precision: str) -> tuple[str, str]:
+    """The header's learning defines and struct fields ("" without learning)."""
+    if learning is None:
+        return "#define PZ_LEARNING 0            /* no learning */\n", ""
+    size = learning.memory_bytes(precision)
+    defines = learning.header_defines() + (
+        f"#define PZ_LEARN_BYTES {size}L /* bytes of pz_ctrl.learn */\n")
+    return defines, STRUCT_FIELDS
+
+
+def controller_header(chain: ControllerChain, precision: str, origin: str,
+                      learning: LearningExport | None = None) -> str:
     """Text of ``piezoscan_ctrl.h``: the state struct, the sample period, the interface."""
     a = chain.arrays
     n_cs = max(1, a.cs.shape[0])
+    learn_defines, learn_fields = _learning_header(learning, precision)
     return f"""/* {HEADER_NAME}: the piezoscan controller side for a real-time target.
  * {_describe(chain, precision, origin)}
  * Each sample: u_a = pz_step(&c, x_d, y) with the desired and measured displacement in m;
- * write u_a (V) to the amplifier's DAC. Do not edit: export the scenario again instead. */
+ * write u_a (V) to the amplifier's DAC. Do not edit: export the scenario again instead.{
+    _learning_comment(learning, precision)} */
 #ifndef PIEZOSCAN_CTRL_H
 #define PIEZOSCAN_CTRL_H
 
@@ -69,7 +98,7 @@ typedef {precision} pz_real;           /* the arithmetic of the controller */
 #define PZ_TS {c_number(chain.dt)}            /* sample period, s */
 #define PZ_N_TAPS {a.taps.shape[0]}L            /* input shaper taps */
 #define PZ_N_CS {n_cs}L              /* controller state */
-
+{learn_defines}
 typedef struct pz_ctrl pz_ctrl;
 struct pz_ctrl {{
     pz_real shaper_buf[PZ_N_TAPS]; /* shaper delay line */
@@ -78,13 +107,14 @@ struct pz_ctrl {{
     pz_real s_obs[2];              /* hysteresis observer (h_hat, u_prev) */
     pz_real last[3];               /* r (V), x_m (m), u (V) of the last sample */
     int saturated;                 /* 1 if the last output hit an amplifier limit */
-}};
+{learn_fields}}};
 
 void pz_init(pz_ctrl *c);
 double pz_step(pz_ctrl *c, double x_d, double y);
 void pz_get_gains(const pz_ctrl *c, double phi[3]);
 void pz_set_gains(pz_ctrl *c, const double phi[3]);
 int pz_saturated(const pz_ctrl *c);
+int pz_learning_end_period(pz_ctrl *c);
 
 #endif
 """
@@ -100,7 +130,8 @@ def _gains(chain: ControllerChain) -> tuple[str, str]:
     return get, put
 
 
-def controller_source(chain: ControllerChain, precision: str, origin: str) -> str:
+def controller_source(chain: ControllerChain, precision: str, origin: str,
+                      learning: LearningExport | None = None) -> str:
     """Text of ``piezoscan_ctrl.c``: the blocks' C, the constants, the interface."""
     a = chain.arrays
     step, report = CONTROLLER_FUNCTIONS[chain.config.controller]
@@ -126,11 +157,11 @@ def controller_source(chain: ControllerChain, precision: str, origin: str) -> st
 #define PZ_CONTROLLER_STEP {step}
 #define PZ_CONTROLLER_REPORT {report}
 
-{c_functions([step, report, "pz_chain_step"])}
+{c_functions([step, report, *_chain_functions(learning)])}
 /* ---- parameters of this configuration ---- */
 #define PZ_R_SCALE {c_number(a.r_scale, precision)} /* command scale, m per V */
 #define PZ_LIN_ON {1 if a.lin_on else 0}               /* hysteresis linearisation (eq. 8) */
-{constants}
+{constants}{"" if learning is None else learning.constants(precision)}
 /* ---- interface ---- */
 void pz_init(pz_ctrl *c)
 {{
@@ -141,16 +172,11 @@ void pz_init(pz_ctrl *c)
     c->s_obs[0] = c->s_obs[1] = PZ_R(0.0);
     c->last[0] = c->last[1] = c->last[2] = PZ_R(0.0);
     c->saturated = 0;
-}}
+{"" if learning is None else INIT_CODE}}}
 
 double pz_step(pz_ctrl *c, double x_d, double y)
 {{
-    pz_real u_a = pz_chain_step(pz_taps, c->shaper_buf, PZ_N_TAPS, PZ_R_SCALE, pz_adm, pz_bdm,
-                                c->s_ref, pz_cp, c->cs, PZ_LIN_ON, pz_p_obs, c->s_obs, pz_amp,
-                                (pz_real)x_d, (pz_real)y, PZ_R(PZ_TS), c->last,
-                                &c->saturated);
-    return (double)u_a;
-}}
+{_step_body(learning)}}}
 
 void pz_get_gains(const pz_ctrl *c, double phi[3])
 {{
@@ -164,14 +190,39 @@ int pz_saturated(const pz_ctrl *c)
 {{
     return c->saturated;
 }}
+
+int pz_learning_end_period(pz_ctrl *c)
+{{
+{NO_LEARNING_END_PERIOD if learning is None else learning.end_period_body()}}}
 """
 
 
+def _chain_functions(learning: LearningExport | None) -> list[str]:
+    """The chain's C function, with the learning's functions when it learns."""
+    if learning is None:
+        return ["pz_chain_step"]
+    return [*learning.functions(), "pz_chain_step_add"]
+
+
+def _step_body(learning: LearningExport | None) -> str:
+    """Body of ``pz_step``: the chain, with the learning voltage added when it learns."""
+    pad = "\n" + " " * 32
+    args = (f"pz_taps, c->shaper_buf, PZ_N_TAPS, PZ_R_SCALE, pz_adm, pz_bdm,{pad}"
+            f"c->s_ref, pz_cp, c->cs, PZ_LIN_ON, pz_p_obs, c->s_obs, pz_amp,{pad}"
+            f"(pz_real)x_d, (pz_real)y, PZ_R(PZ_TS), c->last,{pad}&c->saturated")
+    if learning is None:
+        return f"    pz_real u_a = pz_chain_step({args});\n    return (double)u_a;\n"
+    return (learning.step_code()
+            + f"    pz_real u_a = pz_chain_step_add({args}, u_add);\n    return (double)u_a;\n")
+
+
 def generate_controller(chain: ControllerChain, precision: str = "double",
-                        origin: str = "a LoopConfig") -> ControllerSource:
-    """The header and source of ``chain``'s controller side in ``precision``."""
-    return ControllerSource(controller_header(chain, precision, origin),
-                            controller_source(chain, precision, origin))
+                        origin: str = "a LoopConfig",
+                        learning: LearningExport | None = None) -> ControllerSource:
+    """The header and source of ``chain``'s controller side in ``precision`` (with the
+    learning of :mod:`.c_learning` when ``learning`` is given)."""
+    return ControllerSource(controller_header(chain, precision, origin, learning),
+                            controller_source(chain, precision, origin, learning))
 
 
 __all__ = ["CONTROLLER_FUNCTIONS", "ControllerSource", "HEADER_NAME", "SOURCE_NAME",

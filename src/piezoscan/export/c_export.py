@@ -9,9 +9,11 @@ import numpy as np
 from ..chain import ControllerChain
 from ..control.registry import CONTROLLER_NAMES
 from ..io.output_dir import make_output_dir
+from ..learning.dispatch import LearnArrays
 from ..loop import LoopConfig
 from . import c_runner, c_selftest
 from .c_controller import CONTROLLER_FUNCTIONS, HEADER_NAME, SOURCE_NAME, generate_controller
+from .c_learning import LearningExport
 from .c_source import check_precision
 
 MAKEFILE = """# The piezoscan controller: its self-test and its real-time runner, with plain cc.
@@ -91,6 +93,7 @@ def export_c(
     *,
     desired: np.ndarray | None = None,
     origin: str = "a LoopConfig",
+    learning: LearnArrays | None = None,
 ) -> list[Path]:
     """Write the controller side of ``config`` as C99, its self-test, a runner and a Makefile.
 
@@ -107,6 +110,12 @@ def export_c(
         the runner plays all of it (default: the self-test's tracking part).
     origin : str
         What the code was generated from (written in its header comment).
+    learning : LearnArrays, optional
+        The axis's learning (ILC or repetitive control, from
+        :func:`~piezoscan.export.c_learning.design_learning` or a scan's
+        ``LearningParams.arrays``): ``pz_step`` adds its voltage, ``pz_ctrl`` holds its
+        memory (``PZ_LEARN_BYTES``) and ``pz_learning_end_period`` runs the ILC's update
+        (:mod:`.c_learning`).
 
     Returns
     -------
@@ -123,9 +132,15 @@ def export_c(
         One line: a precision that is not offered, or a folder that cannot be written.
     """
     _check(config, precision)
+    learn = None
+    if learning is not None and learning.mode != 0:
+        try:
+            learn = LearningExport(learning)
+        except ValueError as exc:
+            raise ExportError(str(exc)) from None
     chain = ControllerChain(config)
-    code = generate_controller(chain, precision, origin)
-    vectors = c_selftest.selftest_vectors(config, desired)
+    code = generate_controller(chain, precision, origin, learn)
+    vectors = c_selftest.selftest_vectors(config, desired, learn)
     files = {
         HEADER_NAME: code.header,
         SOURCE_NAME: code.source,

@@ -2,10 +2,12 @@
 
 ``pz_vectors.h`` holds inputs (x_d, y) and expected outputs u_a recorded from the Python chain
 on a closed-loop run of the configuration: the scenario's trajectory while the gains adapt,
-then a step past the stage's reach so that the amplifier limits. ``pz_selftest.c`` replays
-them through ``pz_step``, reports the largest difference, and times ``pz_step`` over a million
-calls with ``clock_gettime`` (median and worst). Exit status 0 when the difference is within
-``PZ_SELFTEST_TOL``.
+then a step past the stage's reach so that the amplifier limits. With learning
+(:mod:`.c_learning`) the trajectory covers the first line pairs and the expected outputs are
+the chain's with its learning for the same inputs. ``pz_selftest.c`` replays them through
+``pz_step`` (and ``pz_learning_end_period`` after each), reports the largest difference, and
+times ``pz_step`` over a million calls with ``clock_gettime`` (median and worst; with ILC the
+worst update too). Exit status 0 when the difference is within ``PZ_SELFTEST_TOL``.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..loop import LoopConfig, simulate
+from .c_learning import LearningExport, learning_replay
 from .c_source import c_array, c_number
 
 VECTORS_NAME = "pz_vectors.h"
@@ -30,6 +33,10 @@ DOUBLE_TOLERANCE_V = 1e-9
 FLOAT_TOLERANCE_OF_SPAN = 1e-3
 """Float: the accepted difference as a fraction of the amplifier's voltage span."""
 TIMED_CALLS = 1_000_000
+LEARNING_PERIODS = 2.5
+"""With learning: the vectors cover the first sample k0 and this many line pairs after it."""
+MAX_LEARNING_SAMPLES = 250_000
+"""With learning: most samples of the vectors' trajectory (5 s at 50 kHz)."""
 
 
 @dataclass(frozen=True)
@@ -42,7 +49,8 @@ class SelftestVectors:
     saturated: np.ndarray
 
 
-def selftest_vectors(config: LoopConfig, desired: np.ndarray | None = None) -> SelftestVectors:
+def selftest_vectors(config: LoopConfig, desired: np.ndarray | None = None,
+                     learning: LearningExport | None = None) -> SelftestVectors:
     """A closed-loop record of ``config``: its trajectory, then a step past the stage's reach.
 
     Parameters
@@ -52,14 +60,27 @@ def selftest_vectors(config: LoopConfig, desired: np.ndarray | None = None) -> S
     desired : ndarray, optional
         The scenario's desired displacement (m); its first :data:`TRACK_SAMPLES` samples are
         used (default: a 12 um, 20 Hz sine about 10 um).
+    learning : LearningExport, optional
+        The learning of the export: the trajectory then covers k0 and
+        :data:`LEARNING_PERIODS` line pairs (at most :data:`MAX_LEARNING_SAMPLES`, repeated
+        when it is shorter), and u_a is the chain's with its learning (the measurement y is
+        the closed loop's without).
     """
     if desired is None or len(desired) < 2:
         desired = default_track(config)
-    track = np.asarray(desired, dtype=float)[:TRACK_SAMPLES]
+    n_track = TRACK_SAMPLES
+    if learning is not None:
+        need = learning.start + int(LEARNING_PERIODS * learning.period)
+        n_track = max(n_track, min(need, MAX_LEARNING_SAMPLES))
+    track = np.resize(np.asarray(desired, dtype=float), n_track) if learning is not None else (
+        np.asarray(desired, dtype=float)[:n_track])
     reach = config.stage.total_dc_gain * config.amplifier.u_max
     x_d = np.concatenate([track, np.full(LIMIT_SAMPLES, REACH_FACTOR * reach)])
     res = simulate(config, x_d)
-    return SelftestVectors(x_d, res.y, res.u_a, res.saturated)
+    if learning is None:
+        return SelftestVectors(x_d, res.y, res.u_a, res.saturated)
+    u_a, sat = learning_replay(config, learning.learn, x_d, res.y)
+    return SelftestVectors(x_d, res.y, u_a, sat != 0.0)
 
 
 def default_track(config: LoopConfig) -> np.ndarray:
@@ -117,10 +138,12 @@ static double ns_between(const struct timespec *a, const struct timespec *b)
     return (double)(b->tv_sec - a->tv_sec) * 1e9 + (double)(b->tv_nsec - a->tv_nsec);
 }
 
+static pz_ctrl c; /* static: with learning it holds the stored correction */
+
 int main(void)
 {
-    pz_ctrl c;
-    double worst = -1.0, sink = 0.0;
+    double worst = -1.0, sink = 0.0, update_worst = 0.0;
+    long updates = 0;
     long at = -1, k, i, saturated = 0;
     double *ns = malloc(PZ_TIMED_CALLS * sizeof *ns);
     struct timespec a, b;
@@ -129,6 +152,7 @@ int main(void)
     for (k = 0; k < PZ_NV; k++) {
         double d = fabs(pz_step(&c, pz_vec_x_d[k], pz_vec_y[k]) - pz_vec_u_a[k]);
         saturated += pz_saturated(&c);
+        pz_learning_end_period(&c);
         if (!(d <= worst)) {
             worst = d;
             at = k;
@@ -148,11 +172,19 @@ int main(void)
         sink += pz_step(&c, pz_vec_x_d[k], pz_vec_y[k]);
         clock_gettime(CLOCK_MONOTONIC, &b);
         ns[i] = ns_between(&a, &b);
+        if (pz_learning_end_period(&c)) { /* ILC: the update after a line pair */
+            clock_gettime(CLOCK_MONOTONIC, &a);
+            updates++;
+            if (ns_between(&b, &a) > update_worst) update_worst = ns_between(&b, &a);
+        }
     }
     qsort(ns, PZ_TIMED_CALLS, sizeof *ns, by_value);
     printf("pz_step: %ld calls, median %.0f ns, worst %.0f ns (clock_gettime included; "
            "checksum %.6g)\n", PZ_TIMED_CALLS, ns[PZ_TIMED_CALLS / 2], ns[PZ_TIMED_CALLS - 1],
            sink);
+    if (updates > 0)
+        printf("pz_learning_end_period: %ld updates, worst %.0f ns (clock_gettime included)\n",
+               updates, update_worst);
     free(ns);
     return worst <= PZ_SELFTEST_TOL ? 0 : 1;
 }

@@ -35,6 +35,7 @@ SNIPPET_FILES = (
     "control/rmrac.c",
     "control/pid.c",
     "control/feedforward.c",
+    "learning/learning.c",
     "chain.c",
 )
 """The blocks' C files, relative to the package, in the order functions are emitted."""

@@ -1,6 +1,7 @@
 /* pz_rt_main.c: the real-time runner of the exported controller on Linux.
  * Every PZ_TS s, on absolute deadlines (clock_nanosleep, CLOCK_MONOTONIC, TIMER_ABSTIME):
  *     y = pz_io_read_sensor();  u_a = pz_step(&c, x_d[k], y);  pz_io_write_dac(u_a);
+ *     pz_learning_end_period(&c);  (with ILC, the update after each line pair; else nothing)
  * with x_d[k] from pz_trajectory.h (its last value held past its end). It asks for SCHED_FIFO
  * and mlockall first, says so once when either is not permitted, and runs anyway.
  *
@@ -215,7 +216,7 @@ static int write_record(const char *path, const double *rec, long n)
 int main(int argc, char **argv)
 {
     pz_options o;
-    pz_ctrl c;
+    static pz_ctrl c; /* static: with learning it holds the stored correction (PZ_LEARN_BYTES) */
     struct sigaction sa;
     double *rec = NULL, worst = 0.0;
     long k, overruns = 0, saturated = 0;
@@ -263,6 +264,7 @@ int main(int argc, char **argv)
         pz_io_write_dac(u_a);
         done = now_ns();
         hist_add(&pz_step_time, done - woke);
+        pz_learning_end_period(&c); /* ILC: the update after a line pair's last sample */
         if (o.sleep && done > t0 + (long long)((double)(k + 1) * PZ_TS * 1e9 + 0.5)) overruns++;
         saturated += pz_saturated(&c);
         e = fabs((double)c.last[1] - y);
