@@ -1,5 +1,6 @@
 """Cases the tests share: loop configurations, one per controller and its variants
-(saturating, mismatched observer, rate-form asymmetry, no shaper, no linearizer), and the
+(saturating, mismatched observer, rate-form asymmetry, no shaper, no linearizer, a stage of two
+modes with creep), and the
 smallest scenario file."""
 
 from __future__ import annotations
@@ -8,10 +9,12 @@ import numpy as np
 
 from piezoscan.amplifier import AmplifierParams
 from piezoscan.control import PAPER_GAINS, FeedforwardParams, RMRACParams
+from piezoscan.creep import CreepParams
 from piezoscan.hysteresis import BoucWenParams
 from piezoscan.loop import LoopConfig, open_loop_gain
 from piezoscan.references import sine, square, time_vector
 from piezoscan.sensor import SensorParams
+from piezoscan.stage import StageParams
 
 FS = 50e3
 N = 1500  # 30 ms
@@ -23,6 +26,9 @@ def _x_d(kind: str = "sine") -> np.ndarray:
         return square(t, 50.0, 1e-6, 9e-6)
     return sine(t, 60.0, 0.5e-6, 10e-6)
 
+
+SECOND_MODE = StageParams.from_modal(4100.0, 0.02, 0.03e-6, 0.5)
+"""A second mode, at 4.1 kHz with an eighth of the paper's DC gain (a tube's bending mode)."""
 
 CASES = {
     "rmrac": LoopConfig(sensor=SensorParams(noise_rms=5e-9, seed=3)),
@@ -51,6 +57,11 @@ CASES = {
         sensor=SensorParams(noise_rms=5e-9, seed=8),
         linearize=False,
         shaper="zv",
+    ),
+    "rmrac_two_modes_creep": LoopConfig(
+        sensor=SensorParams(noise_rms=5e-9, seed=9),
+        stage=StageParams.from_modes([StageParams(), SECOND_MODE]),
+        creep=CreepParams(time_constants_s=(0.004, 0.02), gains=(0.01, 0.02)),
     ),
 }
 

@@ -3,8 +3,8 @@
 The same signal path as the compiled :func:`piezoscan.loop.run_kernel`, in the same order,
 from the objects a user steps in a notebook or a real-time loop (:class:`InputShaper`,
 :class:`ReferenceModel`, a :class:`~piezoscan.control.base.Controller`, :class:`Linearizer`,
-:class:`Amplifier`, :class:`Actuator`, :class:`StageAxis`, :class:`Sensor`). Every object runs
-the kernel the compiled loop inlines, so the two give the same signals bit for bit; the
+:class:`Amplifier`, :class:`Actuator`, :class:`~piezoscan.creep.Creep`, :class:`StageAxis`,
+:class:`Sensor`). Every object runs the kernel the compiled loop inlines, so the two give the same signals bit for bit; the
 compiled loop is about a thousand times faster.
 """
 
@@ -14,6 +14,7 @@ import numpy as np
 
 from .amplifier import Amplifier
 from .control.reference_model import ReferenceModel
+from .creep import Creep
 from .hysteresis import Actuator, Linearizer
 from .loop import N_OUT, LoopConfig, LoopResult, check_record, result_from_output
 from .sensor import Sensor
@@ -44,6 +45,7 @@ class ObjectLoop:
         self.linearizer = Linearizer(config.observer_params, dt)
         self.amplifier = Amplifier(config.amplifier)
         self.actuator = Actuator(config.actuator, dt)
+        self.creep = Creep(config.creep, dt)
         self.stage = StageAxis(config.stage, dt)
         self.sensor = Sensor(config.sensor, dt)
 
@@ -71,7 +73,7 @@ class ObjectLoop:
         # The applied voltage as a controller output: undo the linearizer's offset.
         self.controller.report(saturated, u_a + (u - u_ff))
         h, v = self.actuator.drive(u_a)
-        self.stage.step(v, f)
+        self.stage.step(self.creep.step(v), f)
         return np.array([r, x_m, x, y, u, u_a, h, self.linearizer.h_hat,
                          *self.controller.gains, self.controller.e_hat, float(saturated)])
 

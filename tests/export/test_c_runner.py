@@ -73,7 +73,7 @@ def built(tmp_path_factory):
     return get
 
 
-@pytest.mark.parametrize("case", ["rmrac", "pid", "open"])
+@pytest.mark.parametrize("case", ["rmrac", "pid", "open", "rmrac_two_modes_creep"])
 def test_without_noise_the_c_loop_is_simulate(built, case):
     cfg = _quiet(CASES[case])
     rec = _record(built(case, False))

@@ -275,16 +275,6 @@ def _fit_creep(rec, args: argparse.Namespace, meta: dict, lines: list[str]):
     return fit
 
 
-def _save(out: Path, actuator, stage, meta: dict, creep) -> None:
-    """Write the model file, with its ``[creep]`` table when a creep fit gave one."""
-    from ..io.model_file import save_model
-
-    if creep is None:
-        save_model(out, actuator, stage, meta)
-    else:
-        save_model(out, actuator, stage, meta, creep=creep)
-
-
 def run(args: argparse.Namespace) -> int:
     """Check the paths, read, check, fit, report, and write the model file and the figure.
 
@@ -292,7 +282,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from ..hysteresis import BoucWenParams
     from ..identify.data import check_plausible, parse_list, read_record, validate
-    from ..io.model_file import load_model
+    from ..io.model_file import load_model, save_model
     from ..stage import StageParams
 
     out, png = _check_options(args)
@@ -304,14 +294,13 @@ def run(args: argparse.Namespace) -> int:
     if not args.force:
         check_plausible(rec, args.u_min, args.u_max, hint=_FORCE_HINT)
     if args.model:
-        actuator, stage, meta = load_model(args.model)
+        actuator, stage, meta, creep = load_model(args.model)
     else:
-        actuator, stage = BoucWenParams(), StageParams.paper()
+        actuator, stage, creep = BoucWenParams(), StageParams.paper(), None
         meta = {"sources": [], "fit": {}}
     source = {"file": str(data), "kind": args.kind, **rec.settings(), "sha256": _sha256(data),
               "u_limits_v": [args.u_min, args.u_max], "forced": bool(args.force)}
     lines: list[str] = []
-    creep = None
     if args.kind == "hysteresis":
         fit = _fit_actuator(rec, args, meta, lines)
         actuator = fit.params
@@ -327,7 +316,7 @@ def run(args: argparse.Namespace) -> int:
                                                                       ("step", "frf"))
     meta["sources"] = [s for s in meta.get("sources", []) if s.get("kind") not in replaced]
     meta["sources"].append(source)
-    _save(out, actuator, stage, meta, creep)
+    save_model(out, actuator, stage, meta, creep=creep)
     lines.append(f"wrote {out}")
     if args.frf_out:
         _write_frf(fit, args.frf_out, lines)
