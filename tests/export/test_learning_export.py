@@ -85,9 +85,16 @@ def _ptr(a: np.ndarray):
 
 
 def _close(got: np.ndarray, want: np.ndarray) -> None:
-    """Within 1e-12 of the largest value (measured: the same bits)."""
+    """Within 1e-12 of the largest value."""
     assert np.max(np.abs(want)) > 0.0
     np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12 * np.max(np.abs(want)))
+
+
+def _same(got: np.ndarray, want: np.ndarray) -> None:
+    """The same bits: the C adds in the Python kernel's order (a sum in another order, equal to
+    rounding, would pass :func:`_close` but not this)."""
+    _close(got, want)
+    np.testing.assert_array_equal(got, want)
 
 
 @pytest.mark.parametrize(("n", "lead", "cutoff"), [(N, 1, 500.0), (60, 0, 12.5e3), (90, 7, 1e3)])
@@ -101,13 +108,14 @@ def test_pz_rc_step_equals_rc_step(kernels, n, lead, cutoff):
     got = np.empty_like(e)
     kernels.t_rc(_ptr(q), half, n, lead, w.shape[0], 3.1e6, _ptr(w), 17, _ptr(e), _ptr(got),
                  e.shape[0])
-    _close(got, want)
+    _same(got, want)
 
 
-@pytest.mark.parametrize("form", ["inverse", "lead"])
-def test_pz_ilc_update_and_play_equal_ilc_update_and_ilc_step(kernels, form):
+@pytest.mark.parametrize(("form", "n"), [("inverse", N), ("lead", N), ("inverse", 40)])
+def test_pz_ilc_update_and_play_equal_ilc_update_and_ilc_step(kernels, form, n):
+    # n = 40: Q (69 taps) and L are longer than the period and wrap more than once
     cfg = LoopConfig(controller="pid")
-    p, s = design_ilc(cfg, N, K0, ILCParams(form=form))
+    p, s = design_ilc(cfg, n, K0, ILCParams(form=form))
     from piezoscan.learning.ilc import filters
 
     q, nq, l_taps, lb = filters(p)
@@ -115,20 +123,21 @@ def test_pz_ilc_update_and_play_equal_ilc_update_and_ilc_step(kernels, form):
     la = l_taps.shape[0] - 1 - lb
     rng = np.random.default_rng(2)
     # one update on its own, with the periodic wrap at both ends
-    u_ff, e = rng.normal(0.0, 1.0, N), rng.normal(0.0, 1e-8, N)
+    u_ff, e = rng.normal(0.0, 1.0, n), rng.normal(0.0, 1e-8, n)
     u_c, e_c = u_ff.copy(), e.copy()
     ilc_update(p, u_ff, e)
-    kernels.t_ilc_update(_ptr(q), nq, _ptr(l_taps), lb, la, _ptr(u_c), _ptr(e_c), N)
-    _close(u_c, u_ff)
+    kernels.t_ilc_update(_ptr(q), nq, _ptr(l_taps), lb, la, _ptr(u_c), _ptr(e_c), n)
+    _same(u_c, u_ff)
+    _same(e_c, e)
     # the per-sample kernel over four line pairs after k0 (three updates)
-    err = rng.normal(0.0, 1e-8, K0 + 4 * N)
+    err = rng.normal(0.0, 1e-8, K0 + 4 * n)
     want = np.array([ilc_step(p, s, x) for x in err])
-    buf = np.zeros(2 * N)
+    buf = np.zeros(2 * n)
     got = np.empty_like(err)
-    kernels.t_ilc(_ptr(q), nq, _ptr(l_taps), lb, la, _ptr(buf), _ptr(buf[N:]), N, K0,
+    kernels.t_ilc(_ptr(q), nq, _ptr(l_taps), lb, la, _ptr(buf), _ptr(buf[n:]), n, K0,
                   _ptr(err), _ptr(got), err.shape[0])
-    assert np.all(want[:K0 + N] == 0.0) and np.max(np.abs(want[K0 + N:])) > 0.0
-    _close(got, want)
+    assert np.all(want[:K0 + n] == 0.0) and np.max(np.abs(want[K0 + n:])) > 0.0
+    _same(got, want)
 
 
 def _controller(cfg: LoopConfig, learn: LearnArrays, folder: Path,
@@ -165,7 +174,7 @@ def test_pz_step_with_learning_equals_the_python_chain_with_its_learning(tmp_pat
     got, _ = CompiledController(_controller(cfg, learn, tmp_path)).replay(x_d, y)
     plain = simulate(cfg, x_d).u_a
     assert np.max(np.abs(want - plain)) > 1.0  # the learning changes the output (V)
-    _close(got, want)
+    _same(got, want)
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])

@@ -57,34 +57,43 @@ static pz_real pz_ilc_play(const pz_real *u_ff, pz_real *e_buf, long n, long *po
     return u_ff[j];
 }
 
-/* pz-function: pz_ilc_periodic_dot */
-/* sum_i taps[i] x[(j - before + i) mod n], in the order of i. */
-static pz_real pz_ilc_periodic_dot(const pz_real *taps, long n_taps, long before,
-                                   const pz_real *x, long j, long n)
+/* pz-function: pz_ilc_fir */
+/* out[j] += sum_i taps[i] x[(j - before + i) mod n] for every j: the loop over the taps
+ * outside, the samples inside, each out[j] adding its terms in the order of the taps (ilc's
+ * _periodic_fir, whose periodic extension of x is read here in its three pieces). */
+static void pz_ilc_fir(const pz_real *taps, long m, long before, const pz_real *x,
+                       pz_real *out, long n)
 {
-    long start = j - before, i, idx;
-    pz_real acc = PZ_R(0.0);
-    if (start >= 0 && start + n_taps <= n) {
-        for (i = 0; i < n_taps; i++) acc += taps[i] * x[start + i];
-    } else {
-        for (i = 0; i < n_taps; i++) {
-            idx = (start + i) % n;
-            if (idx < 0) idx += n;
-            acc += taps[i] * x[idx];
+    long i, j, o, lo, hi, t;
+    for (i = 0; i < m; i++) {
+        pz_real c = taps[i];
+        o = i - before;
+        if (o > -n && o < n) {
+            lo = o < 0 ? -o : 0;    /* below lo, j + o wraps from below */
+            hi = o > 0 ? n - o : n; /* from hi, j + o wraps from above */
+            for (j = 0; j < lo; j++) out[j] += c * x[j + o + n];
+            for (j = lo; j < hi; j++) out[j] += c * x[j + o];
+            for (j = hi; j < n; j++) out[j] += c * x[j + o - n];
+        } else { /* a filter longer than the period wraps more than once */
+            for (j = 0; j < n; j++) {
+                t = (j + o) % n;
+                if (t < 0) t += n;
+                out[j] += c * x[t];
+            }
         }
     }
-    return acc;
 }
 
-/* pz-function: pz_ilc_update (needs: pz_ilc_periodic_dot) */
-/* After a period: u_ff <- Q (u_ff + L e), periodic. q: 2 nq + 1 taps (q[i] weighs
- * e[j - nq + i]); l: lb + la + 1 taps (l[i] weighs e[j - lb + i], V/m). u_ff (V) and e (m)
- * hold the n values of the period; e is the work buffer (u_ff + L e afterwards). */
+/* pz-function: pz_ilc_update (needs: pz_ilc_fir) */
+/* After a period: u_ff <- Q (u_ff + L e), periodic (ilc.ilc_update). q: 2 nq + 1 taps (q[i]
+ * weighs e[j - nq + i]); l: lb + la + 1 taps (l[i] weighs e[j - lb + i], V/m). u_ff (V) and
+ * e (m) hold the n values of the period; e is the work buffer (u_ff + L e afterwards). */
 static void pz_ilc_update(const pz_real *q, long nq, const pz_real *l, long lb, long la,
                           pz_real *u_ff, pz_real *e, long n)
 {
     long j;
-    for (j = 0; j < n; j++) u_ff[j] += pz_ilc_periodic_dot(l, lb + la + 1, lb, e, j, n);
+    pz_ilc_fir(l, lb + la + 1, lb, e, u_ff, n);
     for (j = 0; j < n; j++) e[j] = u_ff[j];
-    for (j = 0; j < n; j++) u_ff[j] = pz_ilc_periodic_dot(q, 2 * nq + 1, nq, e, j, n);
+    for (j = 0; j < n; j++) u_ff[j] = PZ_R(0.0);
+    pz_ilc_fir(q, 2 * nq + 1, nq, e, u_ff, n);
 }
