@@ -147,7 +147,11 @@ def gaussian_sigma_samples(cutoff_hz: float, sample_rate_hz: float) -> float:
 
 
 def q_filter(cutoff_hz: float, sample_rate_hz: float) -> np.ndarray:
-    """Zero-phase Gaussian low-pass taps (odd length, symmetric, positive, summing to 1)."""
+    """Zero-phase Gaussian low-pass taps (odd length, symmetric, positive, summing to 1).
+
+    The taps are cut at three widths on each side: far above the cut-off the response stays
+    below 1e-3 (the truncation's floor) instead of falling on.
+    """
     nyquist = 0.5 * sample_rate_hz
     if cutoff_hz >= nyquist:
         raise ValueError(f"q_cutoff_hz = {cutoff_hz:g} must be below the Nyquist frequency "
