@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from loop_cases import CASES
+
+from piezoscan.creep import CreepParams
 from piezoscan.interconnect import loop_interconnect, run_interconnect
 from piezoscan.loop import SIGNALS, LoopConfig, simulate
 from piezoscan.references import sine
@@ -14,9 +17,13 @@ def _desired(n: int, config: LoopConfig) -> np.ndarray:
     return sine(np.arange(n) * config.sample_time, 10.0, 1e-6, 21e-6)
 
 
-@pytest.mark.parametrize("controller", ["rmrac", "open"])
-def test_python_control_interconnect_gives_the_signals_of_simulate(controller):
-    config = LoopConfig(controller=controller)
+@pytest.mark.parametrize("controller, plant", [
+    ("rmrac", {}), ("open", {}),
+    ("rmrac", {"stage": CASES["rmrac_two_modes_creep"].stage,
+               "creep": CreepParams(time_constants_s=(0.001,), gains=(0.05,))}),
+])
+def test_python_control_interconnect_gives_the_signals_of_simulate(controller, plant):
+    config = LoopConfig(controller=controller, **plant)
     x_d = _desired(150, config)  # past the ZVD's 40-sample delay, RMRAC adapting
     got = run_interconnect(config, x_d)
     res = simulate(config, x_d)
