@@ -200,7 +200,10 @@ def test_q_filter_is_a_zero_phase_triangle_at_its_cutoff_between_0_and_1():
     assert q.sum() == pytest.approx(1.0, abs=1e-12)
     f = np.linspace(0.0, 25e3, 25001)
     Q = q_response(q, 2 * np.pi * f / 50e3)
-    # Its response is the square of a moving average's: within [0, 1], 1 at DC
+    # Its response is the square of a moving average's (the Fejer kernel): within [0, 1]
+    w = 2 * np.pi * f[1:] / 50e3
+    fejer = (np.sin(44 * w / 2) / (44 * np.sin(w / 2))) ** 2
+    np.testing.assert_allclose(Q[1:], fejer, rtol=0.0, atol=1e-12)
     assert Q.min() >= -1e-15 and Q.max() <= 1.0 + 1e-12 and Q[0] == pytest.approx(1.0)
     assert f[np.argmax(Q < 0.5)] == pytest.approx(500.0, rel=0.01)  # -6 dB at the cut-off
     np.testing.assert_allclose(RCParams(q_cutoff_hz=12.5e3).q_filter(50e3), [0.25, 0.5, 0.25])

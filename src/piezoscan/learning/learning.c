@@ -21,12 +21,16 @@ static pz_real pz_rc_step(const pz_real *q, long half, long n, long lead, long s
     c = k - n; /* slot of w[k - N], the centre of Q */
     if (c < 0) c += size;
     u = q[half] * w[c];
-    for (j = 1; j <= half; j++) { /* symmetric taps: q_j (w[c - j] + w[c + j]) */
-        lo = c - j;
-        if (lo < 0) lo += size;
-        hi = c + j;
-        if (hi >= size) hi -= size;
-        u += q[half + j] * (w[lo] + w[hi]);
+    if (c >= half && c + half < size) { /* the window does not wrap */
+        for (j = 1; j <= half; j++) u += q[half + j] * (w[c - j] + w[c + j]);
+    } else {
+        for (j = 1; j <= half; j++) { /* symmetric taps: q_j (w[c - j] + w[c + j]) */
+            lo = c - j;
+            if (lo < 0) lo += size;
+            hi = c + j;
+            if (hi >= size) hi -= size;
+            u += q[half + j] * (w[lo] + w[hi]);
+        }
     }
     w[k] = u;
     j = k - lead;

@@ -252,15 +252,21 @@ def rc_step(p, s, e: float) -> float:
     c = k - n  # slot of w[k - N], the centre of Q
     if c < 0:
         c += size
-    u = p[P_TAPS + half] * s[S_BUF + c]
-    for j in range(1, half + 1):  # symmetric taps: q_j (w[c - j] + w[c + j])
-        lo = c - j
-        if lo < 0:
-            lo += size
-        hi = c + j
-        if hi >= size:
-            hi -= size
-        u += p[P_TAPS + half + j] * (s[S_BUF + lo] + s[S_BUF + hi])
+    t = P_TAPS + half  # the centre tap
+    u = p[t] * s[S_BUF + c]
+    if c >= half and c + half < size:  # the window does not wrap (all but 2 L of the slots)
+        b = S_BUF + c
+        for j in range(1, half + 1):  # symmetric taps: q_j (w[c - j] + w[c + j])
+            u += p[t + j] * (s[b - j] + s[b + j])
+    else:
+        for j in range(1, half + 1):
+            lo = c - j
+            if lo < 0:
+                lo += size
+            hi = c + j
+            if hi >= size:
+                hi -= size
+            u += p[t + j] * (s[S_BUF + lo] + s[S_BUF + hi])
     s[S_BUF + k] = u
     j = k - int(p[P_LEAD])
     if j < 0:

@@ -90,10 +90,14 @@ def loop_response(T, w: np.ndarray) -> np.ndarray:
 
 
 def q_response(q: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The zero-phase Q(e^{jw}) = sum_j q_j e^{-jwj}, j = -L..L (real for symmetric taps)."""
+    """The zero-phase Q(e^{jw}) = sum_j q_j e^{-jwj}, j = -L..L: for symmetric taps the real
+    q_0 + 2 Re sum_{j>0} q_j e^{-jwj} (Horner's rule in e^{-jw})."""
     half = (q.shape[0] - 1) // 2
-    j = np.arange(-half, half + 1)
-    return np.cos(np.outer(w, j)) @ q
+    z = np.exp(-1j * np.asarray(w, dtype=float))
+    acc = np.zeros(z.shape, dtype=complex)
+    for j in range(half, 0, -1):
+        acc = (acc + q[half + j]) * z
+    return q[half] + 2.0 * acc.real
 
 
 def rc_condition(config, period_samples: int, params: RCParams | None = None) -> RCCondition:
