@@ -241,7 +241,7 @@ def test_the_exported_selftest_with_ilc_passes_and_times_the_update(tmp_path):
     proc = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "tolerance 1e-09 V: pass" in proc.stdout
-    assert re.search(r"pz_learning_end_period: \d+ updates, worst \d+ ns", proc.stdout)
+    assert re.search(r"pz_learning_end_period: \d+ updates, mean \d+ ns, worst \d+ ns", proc.stdout)
     # the vectors cover k0 and 2.5 line pairs, then the step to the amplifier limit
     assert _defines((tmp_path / "pz_vectors.h").read_text())["PZ_NV"] == f"{1500 + 2500 + 1000}L"
 

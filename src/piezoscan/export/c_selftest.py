@@ -142,7 +142,7 @@ static pz_ctrl c; /* static: with learning it holds the stored correction */
 
 int main(void)
 {
-    double worst = -1.0, sink = 0.0, update_worst = 0.0;
+    double worst = -1.0, sink = 0.0, update_worst = 0.0, update_sum = 0.0;
     long updates = 0;
     long at = -1, k, i, saturated = 0;
     double *ns = malloc(PZ_TIMED_CALLS * sizeof *ns);
@@ -175,6 +175,7 @@ int main(void)
         if (pz_learning_end_period(&c)) { /* ILC: the update after a line pair */
             clock_gettime(CLOCK_MONOTONIC, &a);
             updates++;
+            update_sum += ns_between(&b, &a);
             if (ns_between(&b, &a) > update_worst) update_worst = ns_between(&b, &a);
         }
     }
@@ -183,8 +184,8 @@ int main(void)
            "checksum %.6g)\n", PZ_TIMED_CALLS, ns[PZ_TIMED_CALLS / 2], ns[PZ_TIMED_CALLS - 1],
            sink);
     if (updates > 0)
-        printf("pz_learning_end_period: %ld updates, worst %.0f ns (clock_gettime included)\n",
-               updates, update_worst);
+        printf("pz_learning_end_period: %ld updates, mean %.0f ns, worst %.0f ns "
+               "(clock_gettime included)\n", updates, update_sum / (double)updates, update_worst);
     free(ns);
     return worst <= PZ_SELFTEST_TOL ? 0 : 1;
 }
