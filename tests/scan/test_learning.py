@@ -146,3 +146,25 @@ def test_pass_errors_are_the_rms_of_the_x_error_over_each_pass_inside_the_image(
         sel = inside & (k == q)
         want = np.sqrt(np.mean(e[sel] ** 2))
         assert abs(res.pass_rms_x[q] - want) <= 1e-12 * want
+
+
+def test_scan_command_with_learning_reports_the_curve_and_refuses_options_without_it(
+        tmp_path, capsys):
+    from piezoscan import cli
+
+    out = tmp_path / "scan"
+    base = ["scan", "--lines", "4", "--pixels", "16", "--rate", "50", "--quiet"]
+    assert cli.main([*base, "--learning", "ilc", "--pre-lines", "4", "--out", str(out)]) == 0
+    import json
+
+    table = json.loads((out / "summary.json").read_text())
+    le = table["learning"]
+    assert le["mode"] == "ilc" and len(le["rms_nm"]) == 2 + 4 + 4
+    assert le["converged_rms_nm"] < le["feedback_alone"]["converged_rms_nm"] / 5
+    assert (out / "learning.png").is_file()
+    assert "learning ilc: converged" in capsys.readouterr().out
+    assert cli.main([*base, "--q-cutoff", "500", "--out", str(tmp_path / "b")]) == 2
+    assert "--q-cutoff applies with --learning" in capsys.readouterr().err
+    assert cli.main([*base, "--learning", "ilc", "--rate", "30", "--no-plots",
+                     "--out", str(tmp_path / "c")]) == 2
+    assert "whole number" in capsys.readouterr().err

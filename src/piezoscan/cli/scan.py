@@ -12,7 +12,15 @@ Writes into ``--out`` (default ``./scan_out``):
 - ``summary.png`` and ``summary.json``: the summary table (position errors, feature
   displacement, RMS height error, grating pitch, trace/retrace mismatch) and the settings;
 - ``images.npz``: every image and map as arrays, SI (m), with the readings per pixel
-  (``counts_<image>``; NaN pixels got none), the pixel size and the units.
+  (``counts_<image>``; NaN pixels got none), the pixel size and the units;
+- with ``--learning ilc``: ``learning.png``, the learning curve (RMS x error per line against
+  line number) beside the same scan with feedback alone (``--no-baseline`` skips that second
+  scan), and a ``learning`` entry in ``summary.json`` (the error per line, the converged error,
+  the lines it took to get within 10 % of it).
+
+Learning (issue 12): ``--learning ilc`` adds an iterative learning controller to the fast
+axis (:mod:`piezoscan.learning`); it learns on ``--pre-lines`` lines (default 20) run before
+the image. The line pair must be a whole number of samples (50 lines/s at 50 kHz: 1000).
 
 Defaults: a 10 um square, 256 lines of 256 pixels at 10 lines per second (25.6 s of scan plus
 0.25 s of approach and settling), stepped raster with 10 % rounded turnarounds, centred at
@@ -39,6 +47,8 @@ from pathlib import Path
 from typing import TextIO
 
 from ..control.registry import CONTROLLER_NAMES
+from ..learning.config import LEARNING_NAMES
+from ..learning.ilc import FORMS
 from ..scan.trajectories import PATTERNS, SLOW_MODES
 from .progress import Progress
 
@@ -81,6 +91,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--observer-error", type=float, default=0.05, metavar="FRACTION",
       help="relative error of the observer's hysteresis gain A (default 0.05)")
     a("--seed", type=int, default=0, help="sensor noise seed of X (Y uses seed + 1)")
+    a("--learning", choices=LEARNING_NAMES, default="none",
+      help="learning control on the fast axis (default none)")
+    a("--q-cutoff", type=float, default=None, metavar="HZ",
+      help="ILC: cut-off of the zero-phase Q filter, Hz (default 600)")
+    a("--l-form", choices=FORMS, default="inverse",
+      help="ILC: learning filter, the loop's inverse or a gain and a lead (default inverse)")
+    a("--learning-gain", type=float, default=None, metavar="G",
+      help="ILC: learning gain, (0, 2) (default 0.8)")
+    a("--pre-lines", type=int, default=None, metavar="N",
+      help="lines learned on before the image (default 20)")
+    a("--no-baseline", action="store_true",
+      help="with learning: do not run the scan with feedback alone beside it")
     a("--no-plots", action="store_true", help="do not write the figures")
     a("--quiet", action="store_true", help="no progress display")
 
@@ -152,6 +174,48 @@ def _check_options(args: argparse.Namespace) -> None:
             check_range(name, c, -1e4, 1e4)
 
 
+def _learning(args: argparse.Namespace):
+    """The :class:`~piezoscan.learning.LearningParams` of the options (checked)."""
+    from ..learning.config import LearningParams
+    from ..learning.ilc import ILCParams
+
+    ilc_kw: dict = {"form": args.l_form}
+    if args.q_cutoff is not None:
+        ilc_kw["q_cutoff_hz"] = args.q_cutoff
+    if args.learning_gain is not None:
+        ilc_kw["learning_gain"] = args.learning_gain
+    ilc = ILCParams(**ilc_kw)
+    kw = {} if args.pre_lines is None else {"pre_lines": args.pre_lines}
+    if args.learning == "none":
+        given = [o for o, v in (("--q-cutoff", args.q_cutoff), ("--pre-lines", args.pre_lines),
+                                ("--learning-gain", args.learning_gain)) if v is not None]
+        if given:
+            raise ValueError(f"{given[0]} applies with --learning ilc or repetitive")
+    return LearningParams(mode=args.learning, ilc=ilc, **kw)
+
+
+def _baseline(args, platform, result, sample, pitch, table) -> dict:
+    """With learning: the same scan with feedback alone (unless ``--no-baseline``).
+
+    Adds its learning curve to ``table["learning"]["feedback_alone"]``; returns the curves
+    for the figure (label -> line errors), empty without learning.
+    """
+    from ..scan.metrics import line_errors
+    from ..scan.scanner import simulate_scan
+
+    if result.learning == "none":
+        return {}
+    curves = {f"{table['controller']} + {result.learning}": line_errors(result)}
+    if not args.no_baseline:
+        alone = simulate_scan(platform, result.scan, sample, pixels=args.pixels)
+        le = line_errors(alone)
+        table["learning"]["feedback_alone"] = {
+            "converged_rms_nm": le["converged_rms_nm"], "rms_nm": le["rms_nm"],
+            "position_error_rms_nm": alone.error_rms_xy[0] / 1e-9}
+        curves = {f"{table['controller']} alone": le, **curves}
+    return curves
+
+
 def _write_arrays(result, out: Path) -> None:
     """Every image and error map as arrays (SI) in ``images.npz``, with counts and pixel size."""
     import numpy as np
@@ -198,6 +262,7 @@ def run(args: argparse.Namespace) -> int:
     base = replace(LoopConfig(), sensor=sensor)
     platform = scan_platform(args.controller, coupling=tuple(args.coupling),
                              observer_error=args.observer_error, x=base)
+    learning = _learning(args)
     sample, pitch, used = _sample(args)
     if "heights" in used:
         emit([f"sample {Path(args.sample).name}: {used['map_shape'][0]} x "
@@ -205,9 +270,11 @@ def run(args: argparse.Namespace) -> int:
     bar = Progress(enabled=not args.quiet, name="scan", work=scan.scan_start + scan.scan_duration,
                    unit="s stage time")
     t0 = time.perf_counter()
-    result = simulate_scan(platform, scan, sample, pixels=args.pixels, progress=bar)
+    result = simulate_scan(platform, scan, sample, pixels=args.pixels, progress=bar,
+                           learning=learning)
     elapsed = time.perf_counter() - t0
     table = summary(result, pitch_um=pitch)
+    curves = _baseline(args, platform, result, sample, pitch, table)
     table["wall_time_s"] = elapsed
     table["sample"] = used
     table["observer_error"] = args.observer_error
@@ -223,7 +290,13 @@ def run(args: argparse.Namespace) -> int:
         from ..plots import save_figures, save_height_images, scan_figures
 
         save_height_images(result, out)
-        save_figures(scan_figures(result, table), out)
+        figures = scan_figures(result, table)
+        if curves:
+            from ..plots import learning_figure
+
+            figures["learning"] = learning_figure(
+                {f"{table['controller']}, {table['rate_lines_per_s']:g} lines/s": curves})
+        save_figures(figures, out)
     _print(table, out, result)
     return 0
 
@@ -251,5 +324,12 @@ def _print(table: dict, out: Path, result) -> None:
         m = table["trace_retrace"]
         lines.append(f"  trace/retrace shift {m['shift_nm']:.1f} nm, rms difference "
                      f"{m['rms_difference_nm']:.2f} nm")
+    if "learning" in table:
+        le = table["learning"]
+        line = (f"  learning {le['mode']}: converged rms x error {le['converged_rms_nm']:.1f} nm "
+                f"after {le['lines_to_converge']} lines (within 10 %)")
+        if "feedback_alone" in le:
+            line += f"; feedback alone {le['feedback_alone']['converged_rms_nm']:.1f} nm"
+        lines.append(line)
     lines.append(f"  written to {out}")
     emit(lines)

@@ -7,7 +7,8 @@
 - :mod:`~piezoscan.plots.identify`: data against fit (``piezoscan identify``);
 - :mod:`~piezoscan.plots.sweep`: a sweep's heat map, quantiles, draws and histogram, and
   Table I over noise seeds (``piezoscan sweep``, ``reproduce --seeds``);
-- :mod:`~piezoscan.plots.shaper`: the robustness of each shaper (``piezoscan shaper``).
+- :mod:`~piezoscan.plots.shaper`: the robustness of each shaper (``piezoscan shaper``);
+- :mod:`~piezoscan.plots.learning`: learning curves of scans (``piezoscan scan --learning``).
 
 Every figure function takes results and returns a :class:`matplotlib.figure.Figure` built
 outside pyplot, so no backend is ever switched; :func:`save` and :func:`save_figures` write them.
@@ -37,5 +38,6 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "sweep_figures": ".sweep",
     "table1_seeds": ".sweep",
     "shaper_robustness_figure": ".shaper",
+    "learning_figure": ".learning",
 })
 __all__ = __dir__()
