@@ -249,3 +249,39 @@ def test_the_exported_selftest_with_ilc_passes_and_times_the_update(tmp_path):
 def test_an_unknown_learning_mode_is_refused_in_one_line(tmp_path):
     with pytest.raises(ExportError, match="learning mode 7 has no C export"):
         export_c(LoopConfig(), tmp_path, learning=LearnArrays(7, np.zeros(1), np.zeros(1)))
+
+
+@pytest.fixture(scope="module")
+def c_loop_errors(tmp_path_factory):
+    """RMS |x_m - y| per line pair of pz_rt_sim (the whole loop in C, sensor noise off) on a
+    50 Hz triangle of 20 line pairs, for each learning mode."""
+    import dataclasses
+
+    from piezoscan.scan.scanner import scan_platform
+
+    cfg = scan_platform("rmrac").x  # the scan's X axis: eq (44) gains, 5 % observer error
+    cfg = dataclasses.replace(cfg, sensor=dataclasses.replace(cfg.sensor, noise_rms=0.0))
+    t = np.arange(20 * N)
+    x_d = 10e-6 + 4e-6 * (2.0 / np.pi) * np.arcsin(np.sin(2 * np.pi * t / N))
+    out = {}
+    for mode in ("none", "ilc", "repetitive"):
+        d = tmp_path_factory.mktemp(f"rt_{mode}")
+        learn = None if mode == "none" else design_learning(cfg, mode, N, 0)
+        export_c(cfg, d, desired=x_d, learning=learn)
+        exe = compile_c([d / "pz_rt_main.c", d / "pz_io_sim.c", d / SOURCE_NAME], d / "rt")
+        proc = subprocess.run([str(exe), "--no-sleep", "--record", str(d / "r.csv")],
+                              capture_output=True, text=True, timeout=60, check=False)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        rec = np.loadtxt(d / "r.csv", delimiter=",", skiprows=1)
+        err = (rec[:, 2] - rec[:, 3]).reshape(20, N)  # x_m - y, m
+        out[mode] = np.sqrt(np.mean(err**2, axis=1))
+    return out
+
+
+@pytest.mark.parametrize("mode", ["ilc", "repetitive"])
+def test_the_exported_learning_learns_in_the_c_loop_on_the_simulated_plant(c_loop_errors, mode):
+    alone, learned = c_loop_errors["none"], c_loop_errors[mode]
+    # measured RMS per line pair: 94 nm alone; 6.3 nm (ILC), 7.6 nm (RC) after 20 line pairs
+    assert learned[0] == pytest.approx(alone[0], rel=0.01)  # the first line pair: nothing yet
+    assert learned[-1] < alone[-1] / 5.0
+    assert np.max(learned[-5:]) < alone[-1] / 5.0
