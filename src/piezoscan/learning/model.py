@@ -119,7 +119,10 @@ def evaluate(system, z: np.ndarray) -> np.ndarray:
     lam, V = np.linalg.eig(A)
     left = (C @ V).ravel()
     right = np.linalg.solve(V, B).ravel()
-    return (left * right) @ (1.0 / (z.ravel()[None, :] - lam[:, None])) + D[0, 0]
+    # An elementwise sum, not a matrix product: a BLAS call here wakes OpenBLAS's threads,
+    # whose spinning afterwards cost a short scan more CPU time than the scan itself.
+    terms = (left * right)[:, None] / (z.ravel()[None, :] - lam[:, None])
+    return (terms.sum(axis=0) + D[0, 0]).reshape(z.shape)
 
 
 def frequency_response(system, n_fft: int) -> np.ndarray:
