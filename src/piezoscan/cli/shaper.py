@@ -1,7 +1,10 @@
 """``piezoscan shaper``: recommend an input shaper for a stage from a model file or an FRF.
 
-For each shaper of the registry: the worst-case residual vibration over a frequency band and a
-set of damping ratios, the delay it adds and the loop's tracking error on a test triangle; a
+The stage has the model file's modes, or those fitted to the FRF (``--modes N|auto``, default
+auto: every resonance the peak rule of :func:`piezoscan.identify.frf.find_resonances` finds).
+For each shaper of the registry, designed for every mode and convolved: the worst-case residual
+vibration over a frequency band around each mode and a set of damping ratios, the delay it
+adds and the loop's tracking error on a test triangle; a
 ranked table, the recommendation with its reasons, and with ``--out`` a robustness figure
 (``shaper_robustness.png``) and a ``[shaper]`` table to paste into a scenario
 (``shaper.toml``). The rule is :mod:`piezoscan.shaping.recommend`'s.
@@ -20,16 +23,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--frf", metavar="DATA",
                      help="chirp/multisine record (CSV or NPZ: t, u, x); the stage is fitted "
                           "first, as identify --kind frf does")
+    parser.add_argument("--modes", metavar="N|auto",
+                        help="--frf: modes to fit (1 to 8), or auto: every resonance peak of "
+                             "|H| (identify --kind frf --modes auto's rule; the default)")
     parser.add_argument("--out", metavar="DIR",
                         help="existing folder for shaper_robustness.png and shaper.toml")
     parser.add_argument("--rate", type=float, default=50e3, metavar="HZ",
                         help="control rate the shaper is digitised at, Hz (default 50000)")
     parser.add_argument("--damping-ratios", metavar="Z1,Z2,...",
-                        help="damping ratios of the worst case (default: half, once and twice "
-                             "the mode's)")
+                        help="damping ratios of the worst case, the same at every mode "
+                             "(default: half, once and twice each mode's)")
     parser.add_argument("--frequency-uncertainty", type=float, default=0.1, metavar="U",
-                        help="relative uncertainty of the mode's frequency: the worst case is "
-                             "over f0 (1 -+ U) (default 0.1, ±10 %%)")
+                        help="relative uncertainty of each mode's frequency: the worst case is "
+                             "over f_i (1 -+ U) around every mode (default 0.1, ±10 %%)")
     parser.add_argument("--threshold", type=float, default=0.05, metavar="V",
                         help="worst-case residual vibration a shaper must stay within "
                              "(default 0.05)")
@@ -48,15 +54,40 @@ def _ratios(text: str | None) -> tuple[float, ...] | None:
                          ) from None
 
 
+def _n_modes(args: argparse.Namespace) -> int | None:
+    """``--modes`` as a number of modes, or None for auto (the default with ``--frf``)."""
+    from ..identify.frf_modes import check_modes
+
+    if args.modes is None:
+        return None
+    if args.model:
+        raise ValueError(f"--modes {args.modes!r} applies to --frf only; the model file gives "
+                         "the modes")
+    text = args.modes.strip()
+    return check_modes("--modes", text if not text.lstrip("+-").isdigit() else int(text))
+
+
+def _mode_lines(stage, lines: list[str]) -> None:
+    """One line per mode of ``stage``."""
+    from ..units import UM_PER_M
+
+    for i, m in enumerate(stage.modes):
+        lines.append(f"  mode {i + 1}: fn = {m.natural_frequency_hz:.2f} Hz, zeta = "
+                     f"{m.zeta:.4f}, gain = {m.dc_gain * UM_PER_M:.4g} µm/V"
+                     + (" (dominant)" if i == 0 and stage.n_modes > 1 else ""))
+
+
 def _stage(args: argparse.Namespace, lines: list[str]):
     """The actuator (or None) and the stage: from the model file or fitted to the FRF."""
+    n_modes = _n_modes(args)
     if args.model:
         from ..io.model_file import load_model
 
-        actuator, stage, *_ = load_model(args.model)
-        lines.append(f"stage from {args.model}: fn = {stage.natural_frequency_hz:.2f} Hz, "
-                     f"zeta = {stage.zeta:.4f}")
-        return actuator, stage
+        model = load_model(args.model)
+        lines.append(f"stage from {args.model}: {model.stage.n_modes} "
+                     f"mode{'s' if model.stage.n_modes > 1 else ''}")
+        _mode_lines(model.stage, lines)
+        return model.actuator, model.stage
     from ..identify.data import read_record, validate
     from ..identify.frf import period_samples
     from ..identify.stage_fit import fit_frf
@@ -66,12 +97,30 @@ def _stage(args: argparse.Namespace, lines: list[str]):
         raise FileNotFoundError(f"data file {str(data)!r} does not exist")
     rec = read_record(data, None, None)
     validate(rec)
-    fit = fit_frf(rec, period=period_samples(rec.u))
-    lines.append(f"stage fitted to the FRF of {data} ({rec.n} samples): "
-                 f"fn = {fit.natural_frequency_hz:.2f} Hz, zeta = {fit.zeta:.4f}, "
-                 f"delay {fit.delay / rec.sample_time:.3g} samples")
+    fit = fit_frf(rec, period=period_samples(rec.u),
+                  modes="auto" if n_modes is None else n_modes)
+    stage = fit.params
+    how = (f"auto: {stage.n_modes} peak{'s' if stage.n_modes > 1 else ''} found"
+           if n_modes is None else f"--modes {n_modes}")
+    lines.append(f"stage fitted to the FRF of {data} ({rec.n} samples): {stage.n_modes} "
+                 f"mode{'s' if stage.n_modes > 1 else ''} ({how}), delay "
+                 f"{fit.delay / rec.sample_time:.3g} samples")
+    _mode_lines(stage, lines)
     lines += [f"  warning: {w}" for w in fit.warnings]
-    return None, fit.params
+    return None, stage
+
+
+def _settings_line(rec) -> str:
+    """The band and damping ratios of each mode, the threshold and the rate."""
+    u = 100 * rec.frequency_uncertainty
+    parts = []
+    for i, ((lo, hi), zetas) in enumerate(zip(rec.bands_hz, rec.damping_ratios, strict=True)):
+        z = ", ".join(f"{v:.4g}" for v in zetas)
+        name = "f0" if rec.stage.n_modes == 1 else f"mode {i + 1}"
+        parts.append(f"{name} ±{u:g} % ({lo:.1f} to {hi:.1f} Hz) and damping {z}")
+    return (f"worst case over {'; '.join(parts)}; threshold {100 * rec.threshold:g} %; "
+            f"shapers{' (one design per mode, convolved)' if rec.stage.n_modes > 1 else ''} "
+            f"digitised at {rec.sample_rate_hz:g} Hz")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -92,11 +141,7 @@ def run(args: argparse.Namespace) -> int:
                     frequency_uncertainty=args.frequency_uncertainty,
                     threshold=args.threshold, vibration_tolerance=args.vibration_tolerance,
                     actuator=actuator)
-    zetas = ", ".join(f"{z:.4g}" for z in rec.damping_ratios)
-    lines += [f"worst case over f0 ±{100 * rec.frequency_uncertainty:g} % "
-              f"({rec.band_hz[0]:.1f} to {rec.band_hz[1]:.1f} Hz) and damping {zetas}; "
-              f"threshold {100 * rec.threshold:g} %; shapers digitised at "
-              f"{rec.sample_rate_hz:g} Hz",
+    lines += [_settings_line(rec),
               "rank: shapers within the threshold by mean delay (ties by RMS error), then the "
               "others by worst-case vibration", rec.table()]
     lines += [f"skipped {name}: {why}" for name, why in rec.skipped]

@@ -13,7 +13,8 @@ from ..creep import creep_step_response
 from ..units import NM_PER_M, UM_PER_M
 from .style import axis_label, figure
 
-__all__ = ["creep_fit_figure", "hysteresis_fit_figure", "magnitude_limits", "stage_fit_figure"]
+__all__ = ["creep_fit_figure", "frequency_log_ticks", "hysteresis_fit_figure", "magnitude_limits",
+           "stage_fit_figure"]
 
 
 def hysteresis_fit_figure(fit) -> Figure:
@@ -79,6 +80,28 @@ def magnitude_limits(c: dict) -> tuple[float, float]:
     return float(vals.min()) / 2.0, float(vals.max()) * 2.0
 
 
+def frequency_log_ticks(ax, axis: str = "x") -> None:
+    """Plain numbers on a log frequency axis ("200", "5000", not "2x10^2"), none overlapping.
+
+    Every decade is labelled; within a decade the minor ticks 2, 3, 4, 5 and 7 when the axis
+    spans at most one decade, 2 and 5 up to three decades, none beyond. Call it once the axis
+    limits are set.
+    """
+    from matplotlib.ticker import FuncFormatter
+
+    lo, hi = sorted(getattr(ax, f"get_{axis}lim")())
+    decades = np.log10(hi / lo) if lo > 0 else np.inf
+    subs = ((2, 3, 4, 5, 7) if decades <= 1.0 else (2, 5) if decades <= 3.0 else ())
+
+    def minor(x: float, _pos) -> str:
+        mantissa = round(x / 10.0 ** np.floor(np.log10(x)), 6) if x > 0 else 0.0
+        return f"{x:g}" if mantissa in subs else ""
+
+    target = getattr(ax, f"{axis}axis")
+    target.set_major_formatter(FuncFormatter(lambda x, _pos: f"{x:g}"))
+    target.set_minor_formatter(FuncFormatter(minor))
+
+
 def _bode_axes(ax1, ax2, c: dict) -> None:
     f, H, Hf, used = c["f"], c["H"], c["H_fit"], c["used"]
     fu = f[used]
@@ -99,6 +122,23 @@ def _bode_axes(ax1, ax2, c: dict) -> None:
     ax2.set_yticks([-360, -270, -180, -90, 0])
     ax2.set_ylabel(axis_label("phase", "deg"))
     ax2.set_xlabel(axis_label("frequency", "Hz"))
+    frequency_log_ticks(ax2)
+
+
+def _stage_title(fit) -> str:
+    """The fit's modes (every one, the dominant first, two a line) and its delay."""
+    modes = getattr(fit, "modes", None) or []
+    delay = (f"delay {fit.delay * 1e6:.3g} µs"
+             if getattr(fit, "delay_fitted", None) is not None and fit.method == "frf" else "")
+    if len(modes) <= 1:
+        return (f"{fit.method} fit: fn {fit.natural_frequency_hz:.1f} Hz, zeta {fit.zeta:.4f}, "
+                f"gain {fit.gain * UM_PER_M:.4f} µm/V" + (f", {delay}" if delay else ""))
+    each = [f"mode {i + 1}: {m['natural_frequency_hz']:.1f} Hz, ζ {m['zeta']:.4f}, "
+            f"{m['gain'] * UM_PER_M:.4g} µm/V" for i, m in enumerate(modes)]
+    lines = [f"{fit.method} fit of {len(modes)} modes (fn, damping ζ, gain)"
+             + (f", {delay}" if delay else "")]
+    lines += ["; ".join(each[i:i + 2]) for i in range(0, len(each), 2)]
+    return "\n".join(lines)
 
 
 def stage_fit_figure(fit) -> Figure:
@@ -119,11 +159,7 @@ def stage_fit_figure(fit) -> Figure:
         _step_axes(ax1, ax2, fit.curves)
     else:
         _bode_axes(ax1, ax2, fit.curves)
-    title = (f"{fit.method} fit: fn {fit.natural_frequency_hz:.1f} Hz, "
-             f"zeta {fit.zeta:.4f}, gain {fit.gain * UM_PER_M:.4f} µm/V")
-    if getattr(fit, "delay_fitted", None) is not None and fit.method == "frf":
-        title += f", delay {fit.delay * 1e6:.3g} µs"
-    ax1.set_title(title, fontsize="medium")
+    ax1.set_title(_stage_title(fit), fontsize="medium")
     if getattr(fit, "warnings", None):
         ax2.text(0.01, 0.02, "model does not fit: see the warnings", transform=ax2.transAxes,
                  color="C3", fontsize="small")

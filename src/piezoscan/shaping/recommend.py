@@ -1,39 +1,44 @@
 """Recommend an input shaper for a stage, the way Klipper's ``calibrate_shaper`` does.
 
-For each design of :data:`~piezoscan.shaping.SHAPERS` (designed for the stage's mode, skipped
-when the design's damping range excludes the mode's damping) :func:`recommend` computes
+For each design of :data:`~piezoscan.shaping.SHAPERS` (designed for every mode of the stage
+and convolved, as the loop builds it: :meth:`piezoscan.loop.LoopConfig.shaper_taps` with
+``shaper_modes = "all"``; skipped when the design's damping range excludes a mode's damping)
+:func:`recommend` computes
 
 - the residual vibration of the *digitised* shaper (the FIR taps the loop runs) over the
-  frequency band ``f0 (1 -+ u)`` and a set of damping ratios, and its worst case there;
+  frequency band ``f_i (1 -+ u)`` around *each* mode ``i`` and a set of damping ratios for
+  that mode, its worst case at each mode, and the worst over the modes;
 - the delay it adds: the taps' duration and their mean delay (:func:`mean_delay_samples`);
-- the tracking error of the loop (:func:`piezoscan.loop.simulate`) on a short test
-  trajectory, a triangle.
+- the tracking error of the loop (:func:`piezoscan.loop.simulate`, on the stage with all its
+  modes) on a short test trajectory, a triangle.
 
-**Ranking rule.** A shaper *meets* the threshold when its worst-case residual vibration is
-<= ``threshold`` (default 5 %). Shapers that meet it come first, by mean delay (shortest
-first; mean delays equal within 0.01 sample count as a tie, broken by the RMS tracking
-error); then those that do not, by worst-case vibration. The first is recommended. When none
-meets the threshold the most robust one (lowest worst case) is recommended and the reasons
-say so.
+**Ranking rule.** A shaper *meets* the threshold when its worst-case residual vibration (the
+worst over every mode's band and damping ratios) is <= ``threshold`` (default 5 %). Shapers
+that meet it come first, by mean delay (shortest first; mean delays equal within 0.01 sample
+count as a tie, broken by the RMS tracking error); then those that do not, by worst-case
+vibration. The first is recommended. When none meets the threshold the most robust one
+(lowest worst case) is recommended and the reasons say so. A stage of one mode is the case
+``n_modes = 1`` of the same rule.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..stage import StageParams
-from .designs import SHAPERS, design
-from .digitizing import digitize, mean_delay_samples
+from .designs import SHAPERS
+from .digitizing import mean_delay_samples
 from .residual import residual_vibration_curve
 
 __all__ = [
     "DEFAULT_FREQUENCY_UNCERTAINTY",
     "DEFAULT_THRESHOLD",
     "Candidate",
+    "ModeScore",
     "Recommendation",
     "default_damping_ratios",
     "recommend",
@@ -41,7 +46,7 @@ __all__ = [
 ]
 
 DEFAULT_FREQUENCY_UNCERTAINTY = 0.1
-"""Default relative frequency uncertainty ``u``: the mode may lie anywhere in ``f0 (1 -+ u)``."""
+"""Default relative frequency uncertainty ``u``: each mode may lie anywhere in ``f_i (1 -+ u)``."""
 DEFAULT_THRESHOLD = 0.05
 """Default worst-case residual vibration a shaper must stay within to be acceptable (5 %)."""
 TRAJECTORY_S = 0.2
@@ -57,7 +62,7 @@ _TIE_SAMPLES = 0.01
 
 
 def default_damping_ratios(zeta: float) -> tuple[float, ...]:
-    """Damping ratios evaluated by default: half, once and twice the mode's damping.
+    """Damping ratios evaluated by default at a mode: half, once and twice its damping.
 
     Parameters
     ----------
@@ -94,6 +99,29 @@ def trial_trajectory(sample_rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
     return triangle(t, TRAJECTORY_HZ, low, high), t >= SCORE_FROM_S
 
 
+@dataclass(frozen=True)
+class ModeScore:
+    """A candidate's residual vibration at one mode of the stage.
+
+    Attributes
+    ----------
+    frequency_hz, damping : float
+        The mode (its natural frequency, Hz, and damping ratio).
+    nominal : float
+        Residual vibration at the mode itself.
+    worst : float
+        Largest residual vibration over the mode's band and damping ratios.
+    worst_at : tuple of float
+        ``(frequency_hz, damping)`` where that worst case is.
+    """
+
+    frequency_hz: float
+    damping: float
+    nominal: float
+    worst: float
+    worst_at: tuple[float, float]
+
+
 @dataclass
 class Candidate:
     """One shaper evaluated for the stage.
@@ -103,21 +131,23 @@ class Candidate:
     name : str
         Registry name.
     taps : numpy.ndarray
-        The digitised shaper (FIR taps at the sample rate).
+        The digitised shaper (FIR taps at the sample rate): one design per mode, convolved.
     vibration_tolerance : float or None
         The EI family's tolerance used in the design (None for the others).
     duration_samples, mean_delay_samples : float
         Last tap index, and the taps' first moment, in samples.
     nominal_vibration : float
-        Residual vibration at the design point (mode frequency and damping).
+        Largest residual vibration at the modes themselves (their frequency and damping).
     worst_vibration : float
-        Largest residual vibration over the band and the damping ratios.
+        Largest residual vibration over every mode's band and damping ratios.
     worst_at : tuple of float
         ``(frequency_hz, damping)`` where the worst case is.
     mace_um, rms_error_um : float
         Tracking error of the loop on the test trajectory (true displacement).
     meets : bool
         Whether ``worst_vibration <= threshold``.
+    mode_scores : tuple of ModeScore
+        The residual vibration at each mode, dominant first.
     """
 
     name: str
@@ -131,6 +161,7 @@ class Candidate:
     mace_um: float = math.nan
     rms_error_um: float = math.nan
     meets: bool = False
+    mode_scores: tuple[ModeScore, ...] = ()
 
 
 @dataclass
@@ -140,11 +171,11 @@ class Recommendation:
     Attributes
     ----------
     stage : StageParams
-        The stage the shapers are designed for.
+        The stage the shapers are designed for (every mode of it).
     sample_rate_hz, frequency_uncertainty, threshold : float
         The settings of the evaluation.
-    damping_ratios : tuple of float
-        Damping ratios the worst case is taken over.
+    damping_ratios : tuple of tuple of float
+        For each mode (dominant first), the damping ratios its worst case is taken over.
     candidates : list of Candidate
         Ranked, best first (see the module's ranking rule).
     skipped : list of (str, str)
@@ -159,7 +190,7 @@ class Recommendation:
     sample_rate_hz: float
     frequency_uncertainty: float
     threshold: float
-    damping_ratios: tuple[float, ...]
+    damping_ratios: tuple[tuple[float, ...], ...]
     candidates: list[Candidate]
     skipped: list[tuple[str, str]]
     reasons: list[str]
@@ -171,13 +202,20 @@ class Recommendation:
         return self.candidates[0]
 
     @property
-    def band_hz(self) -> tuple[float, float]:
-        """The frequency band the worst case is taken over, Hz."""
-        f0, u = self.stage.natural_frequency_hz, self.frequency_uncertainty
-        return f0 * (1.0 - u), f0 * (1.0 + u)
+    def bands_hz(self) -> tuple[tuple[float, float], ...]:
+        """For each mode, the frequency band its worst case is taken over, Hz."""
+        u = self.frequency_uncertainty
+        return tuple((m.natural_frequency_hz * (1.0 - u), m.natural_frequency_hz * (1.0 + u))
+                     for m in self.stage.modes)
 
-    def curve(self, candidate: Candidate, frequencies_hz: np.ndarray) -> np.ndarray:
-        """Worst residual vibration over the damping ratios at each frequency.
+    @property
+    def band_hz(self) -> tuple[float, float]:
+        """The dominant mode's band, Hz (:attr:`bands_hz` has every mode's)."""
+        return self.bands_hz[0]
+
+    def curve(self, candidate: Candidate, frequencies_hz: np.ndarray,
+              mode: int | None = None) -> np.ndarray:
+        """Worst residual vibration over a mode's damping ratios at each frequency.
 
         Parameters
         ----------
@@ -185,41 +223,42 @@ class Recommendation:
             One of :attr:`candidates`.
         frequencies_hz : numpy.ndarray
             Frequencies, Hz, > 0.
+        mode : int, optional
+            Index of the mode whose damping ratios are used (0: the dominant). Default: at
+            each frequency the mode nearest to it in log frequency (for one mode, its own).
 
         Returns
         -------
         numpy.ndarray
             ``max over damping_ratios of V(f)``, shaped like ``frequencies_hz``.
         """
-        return _worst_curve(candidate.taps, self.sample_rate_hz, frequencies_hz,
-                            self.damping_ratios)
+        f = np.asarray(frequencies_hz, dtype=np.float64)
+        if mode is not None:
+            return _worst_curve(candidate.taps, self.sample_rate_hz, f,
+                                self.damping_ratios[mode])
+        fn = np.array([m.natural_frequency_hz for m in self.stage.modes])
+        nearest = np.argmin(np.abs(np.log(f[..., None] / fn)), axis=-1)
+        out = np.empty_like(f)
+        for i in np.unique(nearest):
+            sel = nearest == i
+            out[sel] = _worst_curve(candidate.taps, self.sample_rate_hz, f[sel],
+                                    self.damping_ratios[i])
+        return out
 
     def table(self) -> str:
-        """The ranked table as text, one shaper a line."""
-        fs = self.sample_rate_hz
-        lines = [f"{'rank':>4}  {'shaper':9} {'worst V':>8} {'V(f0)':>8} {'duration':>9} "
-                 f"{'mean delay':>11} {'MACE':>9} {'RMS err':>9}  meets",
-                 f"{'':4}  {'':9} {'(%)':>8} {'(%)':>8} {'(ms)':>9} {'(ms)':>11} "
-                 f"{'(µm)':>9} {'(µm)':>9}"]
-        for i, c in enumerate(self.candidates, 1):
-            lines.append(
-                f"{i:>4}  {c.name:9} {100 * c.worst_vibration:8.2f} "
-                f"{100 * c.nominal_vibration:8.3f} {1e3 * c.duration_samples / fs:9.4f} "
-                f"{1e3 * c.mean_delay_samples / fs:11.4f} {c.mace_um:9.4f} "
-                f"{c.rms_error_um:9.4f}  {'yes' if c.meets else 'no'}")
-        lines.append(f"{'':4}  {'none':9} {'100.00':>8} {'100.000':>8} {0.0:9.4f} {0.0:11.4f} "
-                     f"{self.no_shaper['mace_um']:9.4f} {self.no_shaper['rms_error_um']:9.4f}")
-        return "\n".join(lines)
+        """The ranked table as text, one shaper a line (with the worst case at each mode when
+        the stage has several): :func:`~piezoscan.shaping.recommend_text.table`."""
+        from .recommend_text import table
+
+        return table(self)
 
     def snippet(self) -> str:
-        """The ``[shaper]`` table of a scenario file for the recommended shaper."""
-        c = self.best
-        lines = ["[shaper]", f'type = "{c.name}"',
-                 f"design_frequency_hz = {self.stage.natural_frequency_hz:.6g}",
-                 f"design_damping_ratio = {self.stage.zeta:.6g}"]
-        if c.vibration_tolerance is not None:
-            lines.append(f"vibration_tolerance = {c.vibration_tolerance:g}")
-        return "\n".join(lines) + "\n"
+        """The ``[shaper]`` table of a scenario file for the recommended shaper
+        (:func:`~piezoscan.shaping.recommend_text.snippet`: with the design frequency for one
+        mode, ``modes = "all"`` for several)."""
+        from .recommend_text import snippet
+
+        return snippet(self)
 
 
 def _worst_curve(taps: np.ndarray, fs: float, frequencies_hz: np.ndarray,
@@ -231,18 +270,22 @@ def _worst_curve(taps: np.ndarray, fs: float, frequencies_hz: np.ndarray,
 
 
 def _check_settings(stage, sample_rate_hz, damping_ratios, frequency_uncertainty, threshold):
-    """Check the settings of :func:`recommend`; return the damping ratios as a tuple."""
+    """Check the settings of :func:`recommend`; return the damping ratios of each mode."""
     if not isinstance(stage, StageParams):
         raise TypeError(f"stage must be a StageParams, got {type(stage).__name__}")
     fs = float(sample_rate_hz)
-    if not (math.isfinite(fs) and fs > 2.0 * stage.natural_frequency_hz):
-        raise ValueError(f"sample_rate_hz = {sample_rate_hz!r} must exceed twice the mode "
-                         f"({2 * stage.natural_frequency_hz:.6g} Hz)")
-    zetas = (default_damping_ratios(stage.zeta) if damping_ratios is None
-             else tuple(float(z) for z in damping_ratios))
-    if not zetas or any(not (0.0 <= z < 1.0) for z in zetas):
-        raise ValueError(f"damping ratios = {list(zetas)!r} must be one or more numbers "
-                         "in [0, 1)")
+    top = stage.highest_frequency_hz
+    if not (math.isfinite(fs) and fs > 2.0 * top):
+        raise ValueError(f"sample_rate_hz = {sample_rate_hz!r} must exceed twice the highest "
+                         f"mode ({2 * top:.6g} Hz)")
+    if damping_ratios is None:
+        zetas = tuple(default_damping_ratios(m.zeta) for m in stage.modes)
+    else:
+        given = tuple(float(z) for z in damping_ratios)
+        if not given or any(not (0.0 <= z < 1.0) for z in given):
+            raise ValueError(f"damping ratios = {list(given)!r} must be one or more numbers "
+                             "in [0, 1)")
+        zetas = (given,) * stage.n_modes
     u = float(frequency_uncertainty)
     if not 0.0 <= u < 1.0:
         raise ValueError(f"frequency uncertainty = {frequency_uncertainty!r} must be in [0, 1)")
@@ -251,24 +294,30 @@ def _check_settings(stage, sample_rate_hz, damping_ratios, frequency_uncertainty
     return zetas
 
 
-def _evaluate(name, stage, fs, zetas, band, tolerance) -> Candidate:
-    """Design, digitise and score one shaper's vibration and delay."""
-    f0, z0 = stage.natural_frequency_hz, stage.zeta
-    tol = tolerance if SHAPERS[name].tolerance else None
-    a, t = design(name, f0, z0, tol)
-    taps = digitize(a, t, fs)
-    grid = np.linspace(band[0], band[1], _N_BAND) if band[1] > band[0] else np.array([f0])
+def _mode_score(taps: np.ndarray, fs: float, mode: StageParams, zetas: Sequence[float],
+                u: float) -> ModeScore:
+    """The taps' residual vibration at one mode: nominal, and worst over its band and
+    damping ratios."""
+    f0, z0 = mode.natural_frequency_hz, mode.zeta
+    grid = np.linspace(f0 * (1.0 - u), f0 * (1.0 + u), _N_BAND) if u > 0 else np.array([f0])
     times = np.arange(taps.size, dtype=np.float64) / fs
     surface = np.array([residual_vibration_curve(taps, times, grid, z) for z in zetas])
     iz, jf = np.unravel_index(int(np.argmax(surface)), surface.shape)
     nominal = float(residual_vibration_curve(taps, times, np.array([f0]), z0)[0])
-    used_tol = None
-    if SHAPERS[name].tolerance:
-        from .insensitive import EI_VIBRATION_TOLERANCE
+    return ModeScore(f0, z0, nominal, float(surface[iz, jf]),
+                     (float(grid[jf]), float(zetas[iz])))
 
-        used_tol = EI_VIBRATION_TOLERANCE if tolerance is None else float(tolerance)
-    return Candidate(name, taps, used_tol, float(taps.size - 1), mean_delay_samples(taps),
-                     nominal, float(surface[iz, jf]), (float(grid[jf]), float(zetas[iz])))
+
+def _evaluate(config, zetas, u) -> Candidate:
+    """Score the shaper of the loop ``config``: its taps' vibration at each mode and delay."""
+    taps = config.shaper_taps()
+    fs = config.sample_rate_hz
+    scores = tuple(_mode_score(taps, fs, m, z, u)
+                   for m, z in zip(config.stage.modes, zetas, strict=True))
+    worst = max(scores, key=lambda s: s.worst)
+    return Candidate(config.shaper, taps, config.shaper_tolerance, float(taps.size - 1),
+                     mean_delay_samples(taps), max(s.nominal for s in scores), worst.worst,
+                     worst.worst_at, mode_scores=scores)
 
 
 def _track(config, x_d, mask) -> dict:
@@ -289,47 +338,40 @@ def _rank(cands: list[Candidate]) -> list[Candidate]:
     return sorted(cands, key=key)
 
 
-def _reasons(ranked: list[Candidate], threshold: float, u: float, fs: float) -> list[str]:
-    """Why the first candidate is recommended, as sentences."""
-    best = ranked[0]
-    band = f"over ±{100 * u:g} % of the mode's frequency and the damping ratios"
-    if not best.meets:
-        return [f"no shaper keeps the worst-case residual vibration within "
-                f"{100 * threshold:g} % {band}; {best.name} is the most robust "
-                f"({100 * best.worst_vibration:.2f} %)"]
-    out = [f"{best.name} keeps the worst-case residual vibration at "
-           f"{100 * best.worst_vibration:.2f} % <= {100 * threshold:g} % {band}",
-           f"it adds the shortest mean delay of those that do: "
-           f"{1e3 * best.mean_delay_samples / fs:.4f} ms "
-           f"(duration {1e3 * best.duration_samples / fs:.4f} ms)",
-           f"tracking error on the test triangle: MACE {best.mace_um:.4f} µm, "
-           f"RMS {best.rms_error_um:.4f} µm"]
-    shorter = [c.name for c in ranked if c.mean_delay_samples < best.mean_delay_samples
-               and not c.meets]
-    if shorter:
-        out.append(f"shorter shapers exceed the threshold: {', '.join(shorter)}")
-    return out
+def _damping_excluded(spec, stage: StageParams) -> str | None:
+    """Why a design cannot be used for a mode's damping, or None when every mode fits."""
+    for i, m in enumerate(stage.modes):
+        if not spec.damping.contains(m.zeta):
+            which = ("the mode" if stage.n_modes == 1
+                     else f"mode {i + 1} ({m.natural_frequency_hz:.1f} Hz)")
+            return f"defined for damping in {spec.damping.text()}, {which} has {m.zeta:.4g}"
+    return None
 
 
-def _candidates(names, base, zetas, band, vibration_tolerance, threshold, x_d, mask):
+def _candidates(names, base, zetas, u, vibration_tolerance, threshold, x_d, mask):
     """(evaluated candidates, skipped (name, reason)) of the shapers ``names`` on ``base``."""
-    from dataclasses import replace
+    from .insensitive import EI_VIBRATION_TOLERANCE
 
-    stage, fs = base.stage, base.sample_rate_hz
     cands, skipped = [], []
     for name in names:
         if name not in SHAPERS:
             raise ValueError(f"candidate {name!r} is not a known shaper; allowed: "
                              f"{', '.join(SHAPERS)}")
         spec = SHAPERS[name]
-        if not spec.damping.contains(stage.zeta):
-            skipped.append((name, f"defined for damping in {spec.damping.text()}, the mode has "
-                                  f"{stage.zeta:.4g}"))
+        why = _damping_excluded(spec, base.stage)
+        if why is not None:
+            skipped.append((name, why))
             continue
-        c = _evaluate(name, stage, fs, zetas, band, vibration_tolerance)
+        tol = None
+        if spec.tolerance:
+            tol = EI_VIBRATION_TOLERANCE if vibration_tolerance is None else vibration_tolerance
+        try:  # the loop's own construction: one design per mode, convolved, digitised
+            cfg = replace(base, shaper=name, shaper_tolerance=tol, shaper_modes="all")
+        except ValueError as exc:  # too many taps for the loop at this rate
+            skipped.append((name, str(exc)))
+            continue
+        c = _evaluate(cfg, zetas, u)
         c.meets = c.worst_vibration <= threshold
-        cfg = replace(base, shaper=name,
-                      shaper_tolerance=c.vibration_tolerance if spec.tolerance else None)
         c.mace_um, c.rms_error_um = _track(cfg, x_d, mask).values()
         cands.append(c)
     return cands, skipped
@@ -347,24 +389,32 @@ def recommend(
     controller: str = "pid",
     candidates: Sequence[str] | None = None,
 ) -> Recommendation:
-    """Evaluate every shaper design for ``stage`` and recommend one (see the module's rule).
+    """Evaluate every shaper design for ``stage``'s modes and recommend one.
+
+    Each candidate is designed for every mode of the stage and the designs convolved
+    (:meth:`piezoscan.loop.LoopConfig.shaper_taps`, ``shaper_modes = "all"``). Its worst case
+    is the largest residual vibration over every mode's band ``f_i (1 -+ u)`` and damping
+    ratios. **Rule:** those within ``threshold`` first, shortest mean delay first (equal within
+    0.01 sample: lower RMS tracking error first), then the others by worst case; the first is
+    recommended (the module's ranking rule).
 
     Parameters
     ----------
     stage : StageParams
-        The stage's mode; every shaper is designed for its frequency and damping.
+        The stage: one mode (eq. 41) or several (``extra_modes``).
     sample_rate_hz : float
-        Control rate the shaper is digitised at, Hz (default 50 kHz).
+        Control rate the shaper is digitised at, Hz (default 50 kHz), above twice the highest
+        mode.
     damping_ratios : sequence of float, optional
-        Damping ratios the worst case is taken over (default
-        :func:`default_damping_ratios`: half, once and twice the mode's damping).
+        Damping ratios the worst case is taken over, the same at every mode (default
+        :func:`default_damping_ratios` of each mode: half, once and twice its damping).
     frequency_uncertainty : float
-        Relative uncertainty ``u`` of the mode's frequency: the worst case is over
-        ``f0 (1 -+ u)`` (default 0.1, ±10 %; 0 evaluates the mode's frequency only).
+        Relative uncertainty ``u`` of every mode's frequency: the worst case is over
+        ``f_i (1 -+ u)`` (default 0.1, ±10 %; 0 evaluates the modes' frequencies only).
     threshold : float
         Worst-case residual vibration a shaper must stay within (default 0.05).
     vibration_tolerance : float, optional
-        Tolerance of the EI-family designs (default theirs, 5 %).
+        Tolerance of the EI-family designs, in [0.01, 0.1] (default theirs, 5 %).
     actuator : BoucWenParams, optional
         The actuator of the loop simulation (default the package's).
     controller : str
@@ -375,32 +425,36 @@ def recommend(
     Returns
     -------
     Recommendation
-        The ranked candidates, the skipped ones with the reason, and the reasons.
+        The ranked candidates (each with its worst case at each mode), the skipped ones with
+        the reason (a mode's damping outside the design's range, or more taps than the loop
+        takes), and the reasons.
 
     Raises
     ------
     ValueError
         For out-of-range settings, an unknown candidate or no candidate left.
     """
-    from dataclasses import replace
-
     from ..loop import LoopConfig
+    from .insensitive import VIBRATION_TOLERANCE
+    from .recommend_text import reasons
 
     zetas = _check_settings(stage, sample_rate_hz, damping_ratios, frequency_uncertainty,
                             threshold)
+    if vibration_tolerance is not None:
+        vibration_tolerance = VIBRATION_TOLERANCE.check("vibration_tolerance",
+                                                        float(vibration_tolerance))
     fs, u = float(sample_rate_hz), float(frequency_uncertainty)
-    f0 = stage.natural_frequency_hz
-    band = (f0 * (1.0 - u), f0 * (1.0 + u))
     names = list(SHAPERS) if candidates is None else list(candidates)
     base = LoopConfig(sample_rate_hz=fs, stage=stage, controller=controller, shaper="none")
     if actuator is not None:
         base = replace(base, actuator=actuator)
     x_d, mask = trial_trajectory(fs)
-    cands, skipped = _candidates(names, base, zetas, band, vibration_tolerance, threshold,
+    cands, skipped = _candidates(names, base, zetas, u, vibration_tolerance, threshold,
                                  x_d, mask)
     if not cands:
-        raise ValueError("no shaper is defined for this mode's damping "
-                         f"({stage.zeta:.4g})")
+        raise ValueError("no shaper is defined for this stage: "
+                         + "; ".join(f"{n}: {why}" for n, why in skipped))
     ranked = _rank(cands)
     return Recommendation(stage, fs, u, float(threshold), zetas, ranked, skipped,
-                          _reasons(ranked, float(threshold), u, fs), _track(base, x_d, mask))
+                          reasons(ranked, stage, float(threshold), u, fs),
+                          _track(base, x_d, mask))
