@@ -168,3 +168,10 @@ def test_scan_command_with_learning_reports_the_curve_and_refuses_options_withou
     assert cli.main([*base, "--learning", "ilc", "--rate", "30", "--no-plots",
                      "--out", str(tmp_path / "c")]) == 2
     assert "whole number" in capsys.readouterr().err
+
+
+def test_repetitive_control_runs_through_the_same_learning_input_of_the_scan():
+    scan = ScanParams(lines=16, rate_lines_per_s=50.0)
+    alone, learned = _pair("rmrac", scan, LearningParams(mode="repetitive"), pixels=64)
+    assert learned.learning == "repetitive"
+    assert learned.error_rms_xy[0] <= alone.error_rms_xy[0] / 5.0

@@ -1,1 +1,30 @@
-"""Learning control on repeated scan lines (issue 12)."""
+"""Learning control on the repeated lines of a scan (issue 12).
+
+- :mod:`~piezoscan.learning.ilc`: iterative learning control, ``u_ff <- Q (u_ff + L e)``
+  after each line pair (:class:`ILCParams`, :func:`design_ilc`, the compiled update);
+- :mod:`~piezoscan.learning.repetitive`: the plug-in repetitive controller;
+- :mod:`~piezoscan.learning.model`: the linearised loop from the added voltage to the
+  measurement (python-control), which both are designed on;
+- :mod:`~piezoscan.learning.dispatch`: the learning input of the scan kernel (mode, p, s);
+- :mod:`~piezoscan.learning.config`: :class:`LearningParams`, what
+  :func:`piezoscan.scan.simulate_scan` takes.
+
+Examples
+--------
+>>> from piezoscan.learning import LearningParams
+>>> from piezoscan.scan import ScanParams, scan_platform, simulate_scan
+>>> res = simulate_scan(scan_platform("rmrac"), ScanParams(lines=8, rate_lines_per_s=50),
+...                     pixels=32, learning=LearningParams(mode="ilc"))
+"""
+
+from .._lazy import lazy_exports
+
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "ILCParams": ".ilc",
+    "convergence_factor": ".ilc",
+    "design_ilc": ".ilc",
+    "LearningParams": ".config",
+    "LEARNING_NAMES": ".config",
+    "closed_loop": ".model",
+})
+__all__ = __dir__()

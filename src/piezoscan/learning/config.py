@@ -87,7 +87,7 @@ class LearningParams:
         n, k0 = period_samples(scan, cx.sample_rate_hz)
         if self.mode == "ilc":
             p, s = design_ilc(cx, n, k0, self.ilc, design_config=self.design)
-        else:  # pragma: no cover - needs the repetitive controller
+        else:
             from . import repetitive
 
             p, s = repetitive.design_rc(cx, n, k0, self.repetitive, design_config=self.design)

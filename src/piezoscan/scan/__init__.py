@@ -31,6 +31,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "distortion": ".metrics",
     "grating_pitch": ".metrics",
     "image_shift": ".metrics",
+    "line_errors": ".metrics",
     "line_shifts": ".metrics",
     "rms_height_error": ".metrics",
     "summary": ".metrics",
