@@ -216,9 +216,8 @@ def simulate_scan(
         Called as ``progress(samples_done, samples_total)`` after each block.
     learning : LearningParams or str, optional
         Learning control on the fast axis (:class:`~piezoscan.learning.LearningParams`, or
-        its mode name "none", "ilc", "repetitive"; default none). With learning, the scan
-        runs ``pre_lines`` more settling lines first, learning on them
-        (``result.scan`` is the scan that ran).
+        its mode name "none", "ilc", "repetitive"; default none). With learning, ``pre_lines``
+        more settling lines run first, to learn on (``result.scan`` is the scan that ran).
 
     Returns
     -------
