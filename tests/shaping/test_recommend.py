@@ -1,15 +1,36 @@
-"""shaping.recommend: the ranking rule on the paper's stage, checked against its own numbers."""
+"""shaping.recommend: the ranking rule on the paper's stage, checked against its own numbers;
+on a stage of two modes fitted to a measured-like FRF, the rule and the worst cases checked
+against an independent recomputation (designs convolved and digitised here, the closed-form
+residual vibration evaluated point by point)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from loop_cases import MINIMAL_SCENARIO as MINIMAL
+from scipy import signal
 
+from piezoscan.identify import fit_frf, generate
+from piezoscan.identify.data import Record
 from piezoscan.io.scenario import loads_scenario
-from piezoscan.shaping import SHAPERS
+from piezoscan.loop import LoopConfig
+from piezoscan.sensor import SensorParams
+from piezoscan.shaping import (
+    SHAPERS,
+    convolve,
+    design,
+    digitize,
+    residual_vibration,
+    taps_residual_vibration,
+)
 from piezoscan.shaping.recommend import recommend
 from piezoscan.stage import StageParams
+
+FS = 50e3
+PAPER = StageParams.paper()
+SECOND = StageParams.from_modal(3200.0, 0.02, 0.02e-6)
+"""The second mode of the FRF tests (tests/identify/test_frf_modes.py): 3.2 kHz, a twelfth of
+the paper's DC gain."""
 
 
 @pytest.fixture(scope="module", params=[0.0, 0.1, 0.3])
@@ -76,3 +97,141 @@ def test_a_shaper_outside_its_damping_range_is_skipped_with_the_reason():
 def test_bad_settings_raise(kw):
     with pytest.raises(ValueError):
         recommend(StageParams.paper(), 50e3, **kw)
+
+
+def _two_mode_record(seed: int = 1) -> Record:
+    """A multisine on the paper's mode and SECOND, each mode discretised by scipy (ZOH) and
+    filtered, summed, with 2 nm rms sensor noise (as the FRF tests simulate it)."""
+    _, u = generate("multisine", FS, f_high=5000.0)
+    x = np.zeros_like(u)
+    for m in (PAPER, SECOND):
+        b, a, _ = signal.cont2discrete(([m.b0], [1.0, m.a1, m.a0]), 1 / FS, "zoh")
+        x += m.dc_gain * u[0] + signal.lfilter(b.ravel(), a, u - u[0])
+    x += SensorParams(noise_rms=2e-9, seed=seed).noise(u.shape[0])
+    return Record(np.arange(u.shape[0]) / FS, u, x)
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    """The stage fitted (modes="auto": the peak rule) to the two-mode record."""
+    return fit_frf(_two_mode_record(), modes="auto").params
+
+
+@pytest.fixture(scope="module", params=[0.05, 0.02])
+def two(fitted, request):
+    """The recommendation for the fitted stage at ±10 %, for a user threshold of 5 % and 2 %."""
+    return recommend(fitted, FS, frequency_uncertainty=0.1, threshold=request.param)
+
+
+def test_the_fit_gives_the_recommender_both_modes(two):
+    modes = two.stage.modes
+    assert len(modes) == 2
+    for got, true in zip(modes, (PAPER, SECOND), strict=True):
+        assert got.natural_frequency_hz == pytest.approx(true.natural_frequency_hz, rel=5e-3)
+        assert got.zeta == pytest.approx(true.zeta, rel=0.05)
+    assert all(len(c.mode_scores) == 2 for c in two.candidates)
+
+
+def test_two_modes_the_pick_has_the_lowest_worst_case_among_the_least_delay_ones_within_it(two):
+    # The issue's must-hold, from the candidates' reported numbers: of the shapers within the
+    # threshold, those with the least mean delay (within the rule's 0.01 sample); the pick is
+    # one of them and has the lowest worst-case vibration of them.
+    meeting = [c for c in two.candidates if c.worst_vibration <= two.threshold]
+    assert meeting, f"some shaper must meet {two.threshold} at ±10 % on this stage"
+    least = min(c.mean_delay_samples for c in meeting)
+    fastest = [c for c in meeting if c.mean_delay_samples <= least + 0.01]
+    assert two.best in fastest
+    assert two.best.worst_vibration == min(c.worst_vibration for c in fastest)
+    assert two.best.meets and all(c.meets == (c in meeting) for c in two.candidates)
+    _check_rule(two)
+
+
+def _independent_worst(name: str, stage: StageParams, tol, u: float) -> tuple[list, np.ndarray]:
+    """Each mode's worst residual vibration of ``name`` designed for every mode of ``stage``
+    (designs convolved, digitised), over f_i (1 -+ u) (201 points) and (z/2, z, 2 z), from the
+    scalar closed form at each point; and the taps."""
+    impulses = convolve(*[design(name, m.natural_frequency_hz, m.zeta, tol)
+                          for m in stage.modes])
+    taps = digitize(*impulses, FS)
+    times = np.arange(taps.size) / FS
+    worst = []
+    for m in stage.modes:
+        f0, z0 = m.natural_frequency_hz, m.zeta
+        worst.append(max(residual_vibration(taps, times, f, z)
+                         for f in np.linspace(f0 * (1 - u), f0 * (1 + u), 201)
+                         for z in (z0 / 2, z0, 2 * z0)))
+    return worst, taps
+
+
+def test_two_modes_every_worst_case_recomputed_independently(two):
+    for c in two.candidates:
+        worst, taps = _independent_worst(c.name, two.stage, c.vibration_tolerance, 0.1)
+        np.testing.assert_allclose(c.taps, taps, rtol=0, atol=1e-15)
+        for score, w in zip(c.mode_scores, worst, strict=True):
+            assert score.worst == pytest.approx(w, rel=1e-9)
+        assert c.worst_vibration == pytest.approx(max(worst), rel=1e-9)
+    # The winner's worst case on a 10x finer grid: the reported one is never above it and at
+    # most 1e-4 below it (the 201-point grid's resolution).
+    best = two.best
+    times = np.arange(best.taps.size) / FS
+    for score, m in zip(best.mode_scores, two.stage.modes, strict=True):
+        f0, z0 = m.natural_frequency_hz, m.zeta
+        fine = max(residual_vibration(best.taps, times, f, z)
+                   for f in np.linspace(0.9 * f0, 1.1 * f0, 2001) for z in (z0 / 2, z0, 2 * z0))
+        assert score.worst <= fine + 1e-12 and fine - score.worst < 1e-4
+
+
+def test_two_modes_the_curves_reach_each_modes_worst_case(two):
+    for c in two.candidates:
+        for i, (lo, hi) in enumerate(two.bands_hz):
+            f = np.linspace(lo, hi, 201)
+            assert two.curve(c, f, mode=i).max() == pytest.approx(c.mode_scores[i].worst,
+                                                                  rel=1e-9)
+            # Default: each band lies on its own mode's side of the split.
+            assert two.curve(c, f).max() == pytest.approx(c.mode_scores[i].worst, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["zv", "zvd", "zvdd", "mzv", "2hump_ei"])
+def test_a_two_mode_convolved_shaper_leaves_under_1_percent_at_both_modes(name):
+    # The issue's must-hold, on the digitised taps the loop runs (one design per mode,
+    # convolved). The shapers with a zero at their design frequency; ei and 3hump_ei put a
+    # hump of their tolerance (5 %) there by design.
+    stage = StageParams.from_modes([PAPER, SECOND])
+    taps = LoopConfig(stage=stage, shaper=name).shaper_taps()
+    for m in stage.modes:
+        assert taps_residual_vibration(taps, FS, m.natural_frequency_hz, m.zeta) < 0.01
+    # The dominant mode's shaper alone leaves much more at the second mode.
+    alone = LoopConfig(stage=stage, shaper=name, shaper_modes="dominant").shaper_taps()
+    assert taps_residual_vibration(alone, FS, SECOND.natural_frequency_hz, SECOND.zeta) > 0.1
+
+
+def test_two_modes_the_snippet_sets_modes_all_and_its_stage_tables_give_the_same_taps(two):
+    text = two.snippet()
+    assert 'modes = "all"' in text and "design_frequency_hz" not in text
+    sc = loads_scenario(MINIMAL + text)
+    assert sc.config.shaper == two.best.name and sc.config.shaper_modes == "all"
+    assert sc.config.shaper_model is None  # designed for the scenario's own stage
+    uncommented = "\n".join(line[2:] if line.startswith("# [") or " = " in line and
+                            line.startswith("# ") else line for line in text.splitlines())
+    cfg = loads_scenario(MINIMAL + uncommented).config
+    assert cfg.stage.n_modes == 2
+    np.testing.assert_allclose(cfg.shaper_taps(), two.best.taps, rtol=0, atol=1e-8)
+    if SHAPERS[two.best.name].tolerance:
+        assert cfg.shaper_tolerance == two.best.vibration_tolerance
+
+
+def test_two_modes_the_table_has_each_modes_worst_case(two):
+    lines = two.table().splitlines()
+    assert "mode 1" in lines[0] and "mode 2" in lines[0]
+    first = lines[2].split()
+    assert first[1] == two.best.name
+    assert [float(v) for v in first[3:5]] == pytest.approx(
+        [100 * s.worst for s in two.best.mode_scores], abs=0.006)
+    assert "of each of the 2 modes" in two.reasons[0]
+
+
+def test_a_mode_outside_a_designs_damping_range_skips_it_naming_the_mode():
+    stage = StageParams.from_modes([PAPER, StageParams.from_modal(3200.0, 0.25, 0.02e-6)])
+    r = recommend(stage, FS, frequency_uncertainty=0.05, candidates=["zvd", "3hump_ei"])
+    assert [c.name for c in r.candidates] == ["zvd"]
+    assert "mode 2 (3200.0 Hz) has 0.25" in dict(r.skipped)["3hump_ei"]
