@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from loop_cases import CASES
 
 from piezoscan.creep import CreepParams

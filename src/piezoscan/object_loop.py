@@ -4,8 +4,8 @@ The same signal path as the compiled :func:`piezoscan.loop.run_kernel`, in the s
 from the objects a user steps in a notebook or a real-time loop (:class:`InputShaper`,
 :class:`ReferenceModel`, a :class:`~piezoscan.control.base.Controller`, :class:`Linearizer`,
 :class:`Amplifier`, :class:`Actuator`, :class:`~piezoscan.creep.Creep`, :class:`StageAxis`,
-:class:`Sensor`). Every object runs the kernel the compiled loop inlines, so the two give the same signals bit for bit; the
-compiled loop is about a thousand times faster.
+:class:`Sensor`). Every object runs the kernel the compiled loop inlines, so the two give the
+same signals bit for bit; the compiled loop is about a thousand times faster.
 """
 
 from __future__ import annotations
