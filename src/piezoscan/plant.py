@@ -3,10 +3,10 @@
 Per sample the loop reads the sensor, runs the controller side
 (:func:`piezoscan.chain.chain_step`), then :func:`plant_step` drives the actuator with the
 applied voltage, passes its displacement through the creep operator (none by default) and
-advances the stage by its exact ZOH matrices. :class:`PlantArrays` holds
-the plant's parameter and state arrays; :func:`pack_plant` lays them into two flat vectors
-(with the number of modes in a header) for the batch kernel, and :func:`unpack_plant` takes
-them out again as views.
+advances the stage by its exact ZOH matrices. :class:`PlantArrays` holds the plant's
+parameter and state arrays; :func:`pack_plant` lays them into two flat vectors (with the
+numbers of modes and of creep terms in a header) for the batch kernel, and
+:func:`unpack_plant` takes them out again as views.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ N_SENSOR = 5
 
 
 class PlantArrays(NamedTuple):
-    """Parameter and state arrays of the plant side of one axis (actuator, stage, sensor)."""
+    """Parameter and state arrays of the plant side of one axis (actuator, creep, stage, sensor)."""
 
     p_act: np.ndarray
     """Actuator parameters (Bouc-Wen, eq. 9)."""
