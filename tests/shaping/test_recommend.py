@@ -205,17 +205,29 @@ def test_a_two_mode_convolved_shaper_leaves_under_1_percent_at_both_modes(name):
     assert taps_residual_vibration(alone, FS, SECOND.natural_frequency_hz, SECOND.zeta) > 0.1
 
 
-def test_two_modes_the_snippet_sets_modes_all_and_its_stage_tables_give_the_same_taps(two):
+def _stage_tables(stage: StageParams) -> str:
+    """The scenario's [stage] and [[stage.extra_modes]] tables of ``stage`` (modal form)."""
+    out = []
+    for i, m in enumerate(stage.modes):
+        out += ["[stage]" if i == 0 else "[[stage.extra_modes]]",
+                f"natural_frequency_hz = {float(m.natural_frequency_hz)!r}",
+                f"damping_ratio = {float(m.zeta)!r}",
+                f"dc_gain_um_per_v = {float(m.dc_gain * 1e6)!r}"]
+    return "\n".join(out) + "\n"
+
+
+def test_two_modes_the_snippet_sets_modes_all_and_on_the_stage_gives_the_same_taps(two):
     text = two.snippet()
     assert 'modes = "all"' in text and "design_frequency_hz" not in text
+    for m in two.stage.modes:
+        assert f"natural_frequency_hz = {m.natural_frequency_hz:.6g}, " in text
     sc = loads_scenario(MINIMAL + text)
     assert sc.config.shaper == two.best.name and sc.config.shaper_modes == "all"
     assert sc.config.shaper_model is None  # designed for the scenario's own stage
-    uncommented = "\n".join(line[2:] if line.startswith("# [") or " = " in line and
-                            line.startswith("# ") else line for line in text.splitlines())
-    cfg = loads_scenario(MINIMAL + uncommented).config
+    # On a scenario whose stage has the modes, the loop runs the recommended taps.
+    cfg = loads_scenario(MINIMAL + _stage_tables(two.stage) + text).config
     assert cfg.stage.n_modes == 2
-    np.testing.assert_allclose(cfg.shaper_taps(), two.best.taps, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(cfg.shaper_taps(), two.best.taps, rtol=0, atol=1e-12)
     if SHAPERS[two.best.name].tolerance:
         assert cfg.shaper_tolerance == two.best.vibration_tolerance
 

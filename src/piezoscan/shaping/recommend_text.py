@@ -8,7 +8,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..stage import StageParams
-from ..units import UM_PER_M
 
 if TYPE_CHECKING:
     from .recommend import Candidate, Recommendation
@@ -47,9 +46,11 @@ def snippet(rec: Recommendation) -> str:
 
     For one mode it names the design frequency and damping (the shaper is then designed
     for them whatever the scenario's stage). For several modes the scenario's stage is the
-    shaper's model (``modes = "all"``: one design per mode, convolved), so the snippet
-    also carries, commented out, the ``[stage]`` and ``[[stage.extra_modes]]`` tables of
-    the modes it was recommended for, to use where the scenario's stage lacks them.
+    shaper's model (``modes = "all"``: one design per mode, convolved; a scenario cannot give
+    a shaper model of several modes apart from its stage), and comments list the modes it
+    was recommended for, which the scenario's ``[stage]`` and ``[[stage.extra_modes]]`` must
+    have. (Their gains are left out: an FRF fitted from the voltage includes the actuator's
+    gain, which a scenario's stage does not, and the shaper does not depend on them.)
     """
     c = rec.best
     lines = ["[shaper]", f'type = "{c.name}"']
@@ -61,14 +62,12 @@ def snippet(rec: Recommendation) -> str:
     if c.vibration_tolerance is not None:
         lines.append(f"vibration_tolerance = {c.vibration_tolerance:g}")
     if rec.stage.n_modes > 1:
-        lines += ["", "# The shaper is designed for every mode of the scenario's stage; "
-                  "it was recommended", "# for these (modal form; uncomment them if the "
-                  "scenario's stage lacks them):"]
+        lines += ["# Designed for every mode of the scenario's stage ([stage] and "
+                  "[[stage.extra_modes]]);", "# recommended for these modes:"]
         for i, m in enumerate(rec.stage.modes):
-            lines += ["# [stage]" if i == 0 else "# [[stage.extra_modes]]",
-                      f"# natural_frequency_hz = {m.natural_frequency_hz:.10g}",
-                      f"# damping_ratio = {m.zeta:.10g}",
-                      f"# dc_gain_um_per_v = {m.dc_gain * UM_PER_M:.10g}"]
+            where = "[stage]" if i == 0 else f"extra mode {i}"
+            lines.append(f"#   mode {i + 1} ({where}): natural_frequency_hz = "
+                         f"{m.natural_frequency_hz:.6g}, damping_ratio = {m.zeta:.6g}")
     return "\n".join(lines) + "\n"
 
 
