@@ -93,7 +93,8 @@ def test_a_shaper_outside_its_damping_range_is_skipped_with_the_reason():
 
 
 @pytest.mark.parametrize("kw", [{"frequency_uncertainty": 1.5}, {"damping_ratios": (1.2,)},
-                                {"threshold": 0.0}, {"candidates": ["nope"]}])
+                                {"threshold": 0.0}, {"candidates": ["nope"]},
+                                {"vibration_tolerance": 0.5}])
 def test_bad_settings_raise(kw):
     with pytest.raises(ValueError):
         recommend(StageParams.paper(), 50e3, **kw)
@@ -247,3 +248,9 @@ def test_a_mode_outside_a_designs_damping_range_skips_it_naming_the_mode():
     r = recommend(stage, FS, frequency_uncertainty=0.05, candidates=["zvd", "3hump_ei"])
     assert [c.name for c in r.candidates] == ["zvd"]
     assert "mode 2 (3200.0 Hz) has 0.25" in dict(r.skipped)["3hump_ei"]
+
+
+def test_a_rate_below_twice_the_highest_mode_is_refused_naming_it():
+    stage = StageParams.from_modes([PAPER, SECOND])
+    with pytest.raises(ValueError, match=r"twice the highest mode \(6400 Hz\)"):
+        recommend(stage, 6000.0)

@@ -269,8 +269,13 @@ def _worst_curve(taps: np.ndarray, fs: float, frequencies_hz: np.ndarray,
                    for z in damping_ratios], axis=0)
 
 
-def _check_settings(stage, sample_rate_hz, damping_ratios, frequency_uncertainty, threshold):
+def _check_settings(stage, sample_rate_hz, damping_ratios, frequency_uncertainty, threshold,
+                    vibration_tolerance):
     """Check the settings of :func:`recommend`; return the damping ratios of each mode."""
+    from .insensitive import VIBRATION_TOLERANCE
+
+    if vibration_tolerance is not None:
+        VIBRATION_TOLERANCE.check("vibration_tolerance", float(vibration_tolerance))
     if not isinstance(stage, StageParams):
         raise TypeError(f"stage must be a StageParams, got {type(stage).__name__}")
     fs = float(sample_rate_hz)
@@ -364,7 +369,8 @@ def _candidates(names, base, zetas, u, vibration_tolerance, threshold, x_d, mask
             continue
         tol = None
         if spec.tolerance:
-            tol = EI_VIBRATION_TOLERANCE if vibration_tolerance is None else vibration_tolerance
+            tol = (EI_VIBRATION_TOLERANCE if vibration_tolerance is None
+                   else float(vibration_tolerance))
         try:  # the loop's own construction: one design per mode, convolved, digitised
             cfg = replace(base, shaper=name, shaper_tolerance=tol, shaper_modes="all")
         except ValueError as exc:  # too many taps for the loop at this rate
@@ -435,14 +441,10 @@ def recommend(
         For out-of-range settings, an unknown candidate or no candidate left.
     """
     from ..loop import LoopConfig
-    from .insensitive import VIBRATION_TOLERANCE
     from .recommend_text import reasons
 
     zetas = _check_settings(stage, sample_rate_hz, damping_ratios, frequency_uncertainty,
-                            threshold)
-    if vibration_tolerance is not None:
-        vibration_tolerance = VIBRATION_TOLERANCE.check("vibration_tolerance",
-                                                        float(vibration_tolerance))
+                            threshold, vibration_tolerance)
     fs, u = float(sample_rate_hz), float(frequency_uncertainty)
     names = list(SHAPERS) if candidates is None else list(candidates)
     base = LoopConfig(sample_rate_hz=fs, stage=stage, controller=controller, shaper="none")
