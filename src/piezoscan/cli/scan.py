@@ -47,8 +47,7 @@ from pathlib import Path
 from typing import TextIO
 
 from ..control.registry import CONTROLLER_NAMES
-from ..learning.config import LEARNING_NAMES
-from ..learning.ilc import FORMS
+from ..learning.names import FORMS, LEARNING_NAMES
 from ..scan.trajectories import PATTERNS, SLOW_MODES
 from .progress import Progress
 

@@ -24,7 +24,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "convergence_factor": ".ilc",
     "design_ilc": ".ilc",
     "LearningParams": ".config",
-    "LEARNING_NAMES": ".config",
+    "LEARNING_NAMES": ".names",
     "closed_loop": ".model",
 })
 __all__ = __dir__()

@@ -15,13 +15,13 @@ from typing import TYPE_CHECKING, Any
 from ..validation import check_choice, check_instance, check_int_range
 from .dispatch import LEARNING_MODES, REPETITIVE_AVAILABLE, LearnArrays, no_learning
 from .ilc import ILCParams, design_ilc
+from .names import LEARNING_NAMES
 
 if TYPE_CHECKING:
     from ..loop import LoopConfig
     from ..scan.platform import TwoAxisConfig
     from ..scan.trajectories import ScanParams
 
-LEARNING_NAMES = tuple(LEARNING_MODES)
 """Learning modes by name: none, ilc, repetitive."""
 MAX_PRE_LINES = 1000
 """Most lines learned on before the image."""

@@ -21,10 +21,9 @@ import numpy as np
 
 from .._jit import njit
 from .ilc import ilc_step
+from .names import LEARNING_MODES
 
-LEARNING_MODES = {"none": 0, "ilc": 1, "repetitive": 2}
-"""Learning mode codes of the kernels."""
-NONE_MODE, ILC_MODE, RC_MODE = 0, 1, 2
+NONE_MODE, ILC_MODE, RC_MODE = (LEARNING_MODES[k] for k in ("none", "ilc", "repetitive"))
 
 
 @njit(cache=True, inline="always")

@@ -57,13 +57,13 @@ import numpy as np
 from .._jit import njit
 from ..validation import Interval, check_choice, check_int_range
 from .model import evaluate, frequency_response
+from .names import FORMS
 
 P_N, P_K0, P_NQ, P_LB, P_LA = range(5)
 P_TAPS = 5
 S_COUNT, S_J = 0, 1
 S_U = 2
 
-FORMS = ("inverse", "lead")
 """Forms of the learning filter L: the regularised model inverse, or a gain and a lead."""
 Q_CUTOFF_HZ = Interval(1.0, 1e6, unit="Hz")
 """Cut-off of the Q filter, 1 Hz to 1 MHz (and below the Nyquist frequency)."""
@@ -339,7 +339,6 @@ def ilc_step(p, s, e):
 
 
 __all__ = [
-    "FORMS",
     "ILCParams",
     "LEARNING_GAIN",
     "Q_CUTOFF_HZ",
