@@ -255,9 +255,7 @@ def simulate_scan(
         t = np.arange(i, j) * dt
         xd_x, xd_y = scan.desired(t, center)
         ox, oy = runner.run(xd_x, xd_y, out=buf)
-        tally.add(i, t, ox, oy)
-        if tally.keep is not None:
-            tally.keep["t"][i:j], tally.keep["xd_x"][i:j], tally.keep["xd_y"][i:j] = t, xd_x, xd_y
+        tally.add(i, t, ox, oy, (xd_x, xd_y))
         if progress is not None:
             progress(j, n)
     return tally.result(platform, n, learning.mode)

@@ -122,8 +122,10 @@ class ScanTally:
         self.pass_sq = np.zeros(0)
         self.pass_n = np.zeros(0)
 
-    def add(self, i: int, t: np.ndarray, ox: np.ndarray, oy: np.ndarray) -> None:
-        """Add the block of samples ``i, i+1, ...`` at times ``t`` (outputs ``ox``, ``oy``)."""
+    def add(self, i: int, t: np.ndarray, ox: np.ndarray, oy: np.ndarray,
+            desired: tuple[np.ndarray, np.ndarray]) -> None:
+        """Add the block of samples ``i, i+1, ...`` at times ``t`` (outputs ``ox``, ``oy``;
+        ``desired`` the axes' desired displacements, kept with the signals)."""
         scan, col = self.scan, SIGNAL_COLUMNS
         x_true = ox[:, col["x"]] - self.center[0]
         y_true = oy[:, col["x"]] - self.center[1]
@@ -146,8 +148,10 @@ class ScanTally:
         self.sat[1] += int(np.count_nonzero(oy[:, col["saturated"]]))
         if self.keep is not None:
             outs = {"x": ox, "y": oy}
-            for name, (axis, signal) in _KEPT.items():  # t, xd_x, xd_y: by the caller
+            for name, (axis, signal) in _KEPT.items():
                 self.keep[name][i:i + t.shape[0]] = outs[axis][:, col[signal]]
+            j = i + t.shape[0]
+            self.keep["t"][i:j], self.keep["xd_x"][i:j], self.keep["xd_y"][i:j] = t, *desired
 
     def _add_passes(self, t: np.ndarray, x_true: np.ndarray, xr: np.ndarray) -> None:
         """Add the X errors inside the image's columns to the sums of their fast-axis pass."""
