@@ -123,4 +123,4 @@ def period_samples(scan: ScanParams, sample_rate_hz: float) -> tuple[int, int]:
     return n, k0
 
 
-__all__ = ["LEARNING_NAMES", "LearningParams", "as_learning", "period_samples"]
+__all__ = ["LearningParams", "as_learning", "period_samples"]
