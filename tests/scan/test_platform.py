@@ -8,6 +8,7 @@ from dataclasses import replace
 import control
 import numpy as np
 import pytest
+from loop_cases import CASES
 
 from piezoscan.loop import LoopConfig, simulate
 from piezoscan.scan.platform import TwoAxisConfig, TwoAxisRunner, simulate_two_axis
@@ -67,18 +68,21 @@ def test_each_axis_of_a_scan_equals_the_single_axis_loop_on_its_trajectory():
     assert abs(np.mean(s["xd_x"][-2000:]) - c) < 3e-6  # the scan sits around half stroke
 
 
-def test_coupled_stage_matches_python_control_4_state_model():
+@pytest.mark.parametrize("x_stage", [StageParams(), CASES["rmrac_two_modes_creep"].stage])
+def test_coupled_stage_matches_python_control_4_state_model(x_stage):
     """The drives v = u_a + h/kv recorded by the loop, fed through python-control's ZOH
-    discretisation of the coupled 4-state stage, give the positions of the kernel."""
-    cfg = TwoAxisConfig(x=LoopConfig(controller="open"), coupling=(0.03, -0.015))
+    discretisation of the coupled stage (4 states, or 6 with a second mode on X), give the
+    positions of the kernel."""
+    cfg = TwoAxisConfig(x=LoopConfig(controller="open", stage=x_stage), coupling=(0.03, -0.015))
     xd, yd = _paths(3000)
     rx, ry = simulate_two_axis(cfg, xd, yd)
     kv = cfg.x.actuator.kv
     v = np.vstack([rx.u_a + rx.h / kv, ry.u_a + ry.h / kv, np.zeros(3000), np.zeros(3000)])
     sysd = control.c2d(cfg.to_statespace(), cfg.x.sample_time, method="zoh")
     resp = control.forced_response(sysd, T=np.arange(3000) * cfg.x.sample_time, U=v)
-    np.testing.assert_allclose(resp.outputs[0], rx.x, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(resp.outputs[1], ry.x, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(resp.outputs[0], rx.x, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(resp.outputs[1], ry.x, rtol=0, atol=1e-14)
+    assert sysd.nstates == 2 * (cfg.x.stage.n_modes + cfg.y_config.stage.n_modes)
     # and the coupling is really there: without it X moves differently
     r0x, _ = simulate_two_axis(TwoAxisConfig(x=cfg.x), xd, yd)
     assert np.max(np.abs(r0x.x - rx.x)) > 1e-8

@@ -114,26 +114,32 @@ class TwoAxisConfig:
         return np.array([[1.0, float(cxy)], [float(cyx), 1.0]])
 
     def to_statespace(self):
-        """The coupled 4-state stage as a ``control.StateSpace``.
+        """The coupled stage (both axes, every mode; no creep) as a ``control.StateSpace``.
 
-        States (x, x', y, y'), inputs (v_x, v_y, f_x, f_y), outputs (x, y), SI.
+        Inputs (v_x, v_y, f_x, f_y), outputs (x, y), SI. States (x, x', y, y') for one mode
+        per axis, else each axis's states (:meth:`~piezoscan.stage.StageParams.to_statespace`)
+        prefixed ``x_`` and ``y_``. The drive coupling feeds c_xy v_y into every mode of X
+        and c_yx v_x into every mode of Y.
         """
         import control
+        import scipy.linalg
 
         sx, sy = self.x.stage, self.y_config.stage
-        Ax, Bx, _, _ = sx.matrices()
-        Ay, By, _, _ = sy.matrices()
-        A = np.zeros((4, 4))
-        A[:2, :2] = Ax
-        A[2:, 2:] = Ay
+        Ax, Bx, Cx, _ = sx.matrices()
+        Ay, By, Cy, _ = sy.matrices()
+        nx = Ax.shape[0]
         cxy, cyx = self.coupling
-        B = np.zeros((4, 4))
-        B[1, 0], B[1, 1], B[1, 2] = sx.b0, sx.b0 * cxy, sx.b1
-        B[3, 0], B[3, 1], B[3, 3] = sy.b0 * cyx, sy.b0, sy.b1
-        C = np.zeros((2, 4))
-        C[0, 0] = C[1, 2] = 1.0
-        return control.ss(A, B, C, np.zeros((2, 4)), inputs=["v_x", "v_y", "f_x", "f_y"],
-                          outputs=["x", "y"], states=["x", "xdot", "y", "ydot"])
+        B = np.zeros((nx + Ay.shape[0], 4))
+        B[:nx, 0], B[:nx, 1], B[:nx, 2] = Bx[:, 0], cxy * Bx[:, 0], Bx[:, 1]
+        B[nx:, 0], B[nx:, 1], B[nx:, 3] = cyx * By[:, 0], By[:, 0], By[:, 1]
+        if sx.n_modes == sy.n_modes == 1:
+            states = ["x", "xdot", "y", "ydot"]
+        else:
+            states = [f"{axis}_{name}" for axis, stage in (("x", sx), ("y", sy))
+                      for name in stage.to_statespace().state_labels]
+        return control.ss(scipy.linalg.block_diag(Ax, Ay), B, scipy.linalg.block_diag(Cx, Cy),
+                          np.zeros((2, 4)), inputs=["v_x", "v_y", "f_x", "f_y"],
+                          outputs=["x", "y"], states=states)
 
 
 class AxisArrays(NamedTuple):
