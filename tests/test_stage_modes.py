@@ -167,6 +167,11 @@ def test_a_scenario_gives_extra_modes_creep_and_shaper_modes():
     assert cfg.shaper_modes == "dominant"
     law = loads_scenario(MINIMAL_SCENARIO + "[creep]\ngamma_per_decade = 0.015\n").config.creep
     assert law == CreepParams.from_log_law(0.015)
+    # a design frequency moves the dominant mode's design; the extra mode is still shaped
+    moved = loads_scenario(text.replace('modes = "dominant"', 'design_frequency_hz = 1200.0'))
+    model = moved.config.shaper_model
+    assert model.n_modes == 2 and model.natural_frequency_hz == pytest.approx(1200.0, rel=1e-12)
+    assert model.extra_modes == cfg.stage.extra_modes
 
 
 @pytest.mark.parametrize("extra, key, words", [

@@ -285,15 +285,17 @@ def _plant(
 
 
 def _shaper_model(ctx: Context, sh: dict[str, Any], stage: StageParams) -> StageParams | None:
-    """The mode the shaper is designed for, when the scenario sets one apart from the stage."""
+    """The model the shaper is designed for, when the scenario sets its dominant mode apart
+    from the stage's (the stage's further modes are kept, designed for as they are)."""
     if "design_frequency_hz" not in sh and "design_damping_ratio" not in sh:
         return None
-    return build(
+    dominant = build(
         ctx, "shaper", StageParams.from_modal,
         sh.get("design_frequency_hz", stage.natural_frequency_hz),
         sh.get("design_damping_ratio", stage.zeta),
         stage.dc_gain,
     )
+    return build(ctx, "shaper", StageParams.from_modes, [dominant, *stage.extra_modes])
 
 
 def _loop_config(
