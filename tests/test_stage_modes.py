@@ -194,3 +194,13 @@ def test_the_open_loop_gain_inverts_every_modes_static_gain():
     cfg = LoopConfig(stage=THREE, controller="open", sensor=QUIET, shaper="none")
     res = simulate(cfg, np.full(20000, 5e-6))  # the perfect linearizer cancels h
     assert math.isclose(float(res.x[-1]), 5e-6, rel_tol=1e-3)
+
+
+def test_reproduce_on_a_model_of_two_modes_reports_the_shaper_at_each():
+    from piezoscan import paper
+
+    report = paper.shaper_report(paper.PaperSetup(stage=TWO))
+    by_mode = report["residual_vibration_pct_digitized_by_mode"]
+    assert [m["frequency_hz"] for m in by_mode] == [DOMINANT.natural_frequency_hz, 4100.0]
+    assert all(m["pct"] < 1.0 for m in by_mode)
+    assert "residual_vibration_pct_digitized_by_mode" not in paper.shaper_report(paper.PaperSetup())

@@ -314,7 +314,8 @@ def run_open_loop(setup: PaperSetup | None = None) -> OpenLoopResult:
 
 
 def shaper_report(setup: PaperSetup) -> dict:
-    """The ZVD as digitised at the control rate, and its residual vibration on the true stage.
+    """The ZVD as digitised at the control rate, and its residual vibration on the true stage
+    (at its dominant mode, and at each mode when it has several).
 
     MATH.md section 5: Td/2 is not a whole number of samples, so each impulse is split
     between its neighbouring samples; the closed-form residual of the digitised taps is the
@@ -324,7 +325,7 @@ def shaper_report(setup: PaperSetup) -> dict:
     st = setup.stage
     taps = setup.config("open").shaper_taps()
     amps, times = shaping.zvd(st.natural_frequency_hz, 0.025)
-    return {
+    out = {
         "type": "zvd",
         "taps": int(taps.shape[0]),
         "duration_ms": 1e3 * (taps.shape[0] - 1) / fs,
@@ -334,6 +335,13 @@ def shaper_report(setup: PaperSetup) -> dict:
         "residual_vibration_pct_designed_for_zeta_0025": 100.0 * shaping.residual_vibration(
             amps, times, st.natural_frequency_hz, st.zeta),
     }
+    if st.extra_modes:  # a model of several modes: the shaper covers each, scored at each
+        out["residual_vibration_pct_digitized_by_mode"] = [
+            {"frequency_hz": m.natural_frequency_hz, "damping_ratio": m.zeta,
+             "pct": 100.0 * shaping.taps_residual_vibration(taps, fs, m.natural_frequency_hz,
+                                                           m.zeta)}
+            for m in st.modes]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
