@@ -209,6 +209,17 @@ class CreepParams:
         return control.ss(A, B, C, [[1.0]], inputs=["v"], outputs=["v_c"],
                           states=[f"z{i}" for i in range(self.n_terms)])
 
+    def discrete_matrices(
+        self, sample_time: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C, D) of :func:`creep_step` at ``sample_time``: z[k+1] = A z[k] + B v[k],
+        v_c[k] = C z[k] + D v[k], with A = diag(1 - b_i), B = b_i, C = g_i, D = 1 (the exact
+        ZOH of :meth:`to_statespace`; 0 states when there is no creep)."""
+        p = self.as_array(sample_time)
+        n = self.n_terms
+        b, g = p[:n], p[n:]
+        return np.diag(1.0 - b), b[:, None], g[None, :], np.ones((1, 1))
+
 
 @njit(cache=True, inline="always")
 def creep_step(p: np.ndarray, s: np.ndarray, v: float) -> float:

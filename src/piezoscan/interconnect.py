@@ -17,6 +17,7 @@ from .amplifier import amplifier_step
 from .control.dispatch import controller_step, report_saturation
 from .control.registry import RMRAC_MODE
 from .control.rmrac import S_EHAT, S_PHI0, S_PHI1, S_PHI2
+from .creep import CreepParams
 from .hysteresis import actuator_drive, bouc_wen_step, linearize
 from .loop import ControllerArrays, ControllerChain, LoopConfig
 from .plant import PlantArrays, plant_arrays
@@ -136,20 +137,17 @@ def _actuator_block(p: PlantArrays, dt: float) -> Block:
     return sys_, np.zeros(2)
 
 
-def _creep_block(p: PlantArrays, dt: float) -> Block:
+def _creep_block(creep: CreepParams, dt: float) -> Block:
     """The creep operator (:func:`piezoscan.creep.creep_step`) as a linear block: v -> v_c.
 
     State z_i, z_i[k+1] = (1 - b_i) z_i[k] + b_i v[k], output v_c = v + sum_i g_i z_i; a pass
     through when there is no creep.
     """
-    n = p.s_creep.shape[0]
-    if n == 0:
+    if creep.n_terms == 0:
         sys_ = ct.nlsys(None, lambda t, x, u, _: u, inputs=["v"], outputs=["v_c"], dt=dt,
                         name="creep")
         return sys_, np.zeros(0)
-    b, g = p.p_creep[:n], p.p_creep[n:]
-    return _linear("creep", np.diag(1.0 - b), b[:, None], g[None, :], [[1.0]], ["v"], ["v_c"],
-                   dt)
+    return _linear("creep", *creep.discrete_matrices(dt), ["v"], ["v_c"], dt)
 
 
 def loop_interconnect(config: LoopConfig):
@@ -183,7 +181,7 @@ def loop_interconnect(config: LoopConfig):
         _linearizer_block(c, dt),
         _amplifier_block(c, dt),
         _actuator_block(p, dt),
-        _creep_block(p, dt),
+        _creep_block(config.creep, dt),
         _linear("stage", *stacked_to_full(p.Ad, p.Bd), [[0.0, 0.0]], ["v_c", "f"], ["x"], dt),
     ]
     outlist = ["r", "xm", "x", "y", "u", "u_a", "h", "h_hat", "phi0", "phi1", "phi2",

@@ -351,9 +351,7 @@ def second_order_step(Ad: np.ndarray, Bd: np.ndarray, s: np.ndarray, v: float, f
     its 2 x 2 block of the stacked ``Ad``, ``Bd`` (:meth:`StageParams.discretize`); X is the sum
     of the modes' X_i. One mode is eq (41) (and the reference model, eq. 42).
     """
-    x = s[0]
-    for i in range(2, s.shape[0], 2):
-        x += s[i]
+    x = stage_position(s)
     for i in range(0, s.shape[0], 2):
         xi = s[i]
         xdi = s[i + 1]

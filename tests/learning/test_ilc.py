@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from piezoscan.creep import CreepParams
 from piezoscan.learning.config import LearningParams, period_samples
 from piezoscan.learning.dispatch import LearnArrays, no_learning
 from piezoscan.learning.ilc import (
@@ -69,16 +70,20 @@ def test_q_is_a_zero_phase_gaussian_low_pass_with_its_3_db_point_at_the_cutoff()
         q_filter(30e3, FS)
 
 
-@pytest.mark.parametrize("controller", ["pid", "open"])
-def test_loop_model_gives_the_simulated_response_to_a_periodic_u_add(controller):
+@pytest.mark.parametrize("controller, creep", [
+    ("pid", CreepParams()), ("open", CreepParams()),
+    ("open", CreepParams(time_constants_s=(0.002,), gains=(0.3,))),
+])
+def test_loop_model_gives_the_simulated_response_to_a_periodic_u_add(controller, creep):
     """python-control's T(z) at the harmonics of a correction played by the kernel, against
     the difference it makes to the simulated measurement (perfect observer, no noise).
 
     Within 3 %: the linearizer cancels the hysteresis of the previous sample (the observer is
     stepped after it), which the linear model leaves out; open loop at 600 Hz it is 2.2 %.
+    The creep case moves T by 11 % at 200 Hz: the model has it in series with the stage.
     """
     base = replace(scan_loop_config(controller, observer_error=0.0),
-                   sensor=SensorParams(noise_rms=0.0))
+                   sensor=SensorParams(noise_rms=0.0), creep=creep)
     cfg = TwoAxisConfig(x=base, y=replace(base, sensor=replace(base.sensor, seed=1)))
     n, periods = 1000, 8
     j = np.arange(n)

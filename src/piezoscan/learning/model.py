@@ -7,7 +7,8 @@ the amplifier inside its limits and the linearizer cancelling the hysteresis (eq
 
     y = Sens(z) X,   X = P(z) (u_add + C(z) y)   =>   T(z) = Sens P / (1 - Sens P C)
 
-with P the stage (eq. 41, exact ZOH of the sample period), Sens the sensor's first-order
+with P the creep operator (none by default) and the stage (eq. 41, every mode, exact ZOH of
+the sample period) in series, Sens the sensor's first-order
 bandwidth and its optional one-sample delay, and C the feedback from the measurement y to the
 controller's output:
 
@@ -31,6 +32,7 @@ from ..control.pid import P_KD, P_KI, P_KP, P_SCALE
 from ..control.rmrac import P_ALPHA as RMRAC_ALPHA
 from ..control.rmrac import S_PHI1, S_PHI2
 from ..loop import LoopConfig
+from ..stage import stacked_to_full
 
 
 def _derivative_tf(alpha: float, dt: float):
@@ -77,14 +79,18 @@ def stage_ss(config: LoopConfig):
     """
     import control as ct
 
-    Ad, Bd = config.stage.discretize(config.sample_time)
-    n = Ad.shape[0]
-    A = np.zeros((n, n))
-    for i in range(0, n, 2):
-        A[i:i + 2, i:i + 2] = Ad[i:i + 2]
-    C = np.zeros((1, n))
-    C[0, ::2] = 1.0
-    return ct.ss(A, Bd[:, :1], C, [[0.0]], config.sample_time)
+    A, B, C = stacked_to_full(*config.stage.discretize(config.sample_time))
+    return ct.ss(A, B[:, :1], C, [[0.0]], config.sample_time)
+
+
+def creep_ss(config: LoopConfig):
+    """G_c(z): the creep operator from the actuator's displacement v to the stage drive (V/V),
+    as the loop steps it (a gain of 1 without creep)."""
+    import control as ct
+
+    if not config.creep.enabled:
+        return ct.tf([1.0], [1.0], config.sample_time)
+    return ct.ss(*config.creep.discrete_matrices(config.sample_time), config.sample_time)
 
 
 def closed_loop(config: LoopConfig):
@@ -98,7 +104,7 @@ def closed_loop(config: LoopConfig):
     """
     import control as ct
 
-    forward = ct.series(stage_ss(config), sensor_tf(config))
+    forward = ct.series(creep_ss(config), stage_ss(config), sensor_tf(config))
     return ct.feedback(forward, feedback_tf(config), sign=+1)
 
 
