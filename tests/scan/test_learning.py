@@ -168,6 +168,9 @@ def test_scan_command_with_learning_reports_the_curve_and_refuses_options_withou
     assert cli.main([*base, "--learning", "ilc", "--rate", "30", "--no-plots",
                      "--out", str(tmp_path / "c")]) == 2
     assert "whole number" in capsys.readouterr().err
+    assert cli.main([*base, "--learning", "repetitive", "--l-form", "lead",
+                     "--out", str(tmp_path / "d")]) == 2
+    assert "--l-form applies with --learning ilc only" in capsys.readouterr().err
 
 
 def test_repetitive_control_runs_through_the_same_learning_input_of_the_scan():
@@ -175,3 +178,16 @@ def test_repetitive_control_runs_through_the_same_learning_input_of_the_scan():
     alone, learned = _pair("rmrac", scan, LearningParams(mode="repetitive"), pixels=64)
     assert learned.learning == "repetitive"
     assert learned.error_rms_xy[0] <= alone.error_rms_xy[0] / 5.0
+
+
+def test_q_cutoff_reaches_the_repetitive_controller_as_it_does_the_ilc():
+    import argparse
+
+    from piezoscan.cli import scan as scan_cli
+
+    parser = argparse.ArgumentParser()
+    scan_cli.add_arguments(parser)
+    for mode in ("repetitive", "ilc"):
+        lp = scan_cli._learning(parser.parse_args(["--learning", mode, "--q-cutoff", "400"]))
+        q = lp.repetitive.q_cutoff_hz if mode == "repetitive" else lp.ilc.q_cutoff_hz
+        assert lp.mode == mode and q == 400.0

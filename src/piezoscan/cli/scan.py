@@ -13,14 +13,16 @@ Writes into ``--out`` (default ``./scan_out``):
   displacement, RMS height error, grating pitch, trace/retrace mismatch) and the settings;
 - ``images.npz``: every image and map as arrays, SI (m), with the readings per pixel
   (``counts_<image>``; NaN pixels got none), the pixel size and the units;
-- with ``--learning ilc``: ``learning.png``, the learning curve (RMS x error per line against
-  line number) beside the same scan with feedback alone (``--no-baseline`` skips that second
-  scan), and a ``learning`` entry in ``summary.json`` (the error per line, the converged error,
-  the lines it took to get within 10 % of it).
+- with ``--learning ilc`` or ``repetitive``: ``learning.png``, the learning curve (RMS x
+  error per line against line number) beside the same scan with feedback alone
+  (``--no-baseline`` skips that second scan), and a ``learning`` entry in ``summary.json``
+  (the error per line, the converged error, the lines it took to get within 10 % of it).
 
 Learning (issue 12): ``--learning ilc`` adds an iterative learning controller to the fast
-axis (:mod:`piezoscan.learning`); it learns on ``--pre-lines`` lines (default 20) run before
-the image. The line pair must be a whole number of samples (50 lines/s at 50 kHz: 1000).
+axis, ``--learning repetitive`` a plug-in repetitive controller (:mod:`piezoscan.learning`);
+it learns on ``--pre-lines`` lines (default 20) run before the image. ``--q-cutoff`` sets
+either's Q filter; ``--l-form`` and ``--learning-gain`` are the ILC's. The line pair must be a
+whole number of samples (50 lines/s at 50 kHz: 1000).
 
 Defaults: a 10 um square, 256 lines of 256 pixels at 10 lines per second (25.6 s of scan plus
 0.25 s of approach and settling), stepped raster with 10 % rounded turnarounds, centred at
@@ -93,8 +95,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--learning", choices=LEARNING_NAMES, default="none",
       help="learning control on the fast axis (default none)")
     a("--q-cutoff", type=float, default=None, metavar="HZ",
-      help="ILC: cut-off of the zero-phase Q filter, Hz (default 600)")
-    a("--l-form", choices=FORMS, default="inverse",
+      help="cut-off of the zero-phase Q filter, Hz (default 600 for ilc, 500 for repetitive)")
+    a("--l-form", choices=FORMS, default=None,
       help="ILC: learning filter, the loop's inverse or a gain and a lead (default inverse)")
     a("--learning-gain", type=float, default=None, metavar="G",
       help="ILC: learning gain, (0, 2) (default 0.8)")
@@ -177,20 +179,25 @@ def _learning(args: argparse.Namespace):
     """The :class:`~piezoscan.learning.LearningParams` of the options (checked)."""
     from ..learning.config import LearningParams
     from ..learning.ilc import ILCParams
+    from ..learning.repetitive import RCParams
 
-    ilc_kw: dict = {"form": args.l_form}
-    if args.q_cutoff is not None:
-        ilc_kw["q_cutoff_hz"] = args.q_cutoff
+    options = {"--q-cutoff": args.q_cutoff, "--pre-lines": args.pre_lines,
+               "--learning-gain": args.learning_gain, "--l-form": args.l_form}
+    given = [o for o, v in options.items() if v is not None]
+    ilc_only = [o for o in given if o in ("--learning-gain", "--l-form")]
+    if args.learning == "none" and given:
+        raise ValueError(f"{given[0]} applies with --learning ilc or repetitive")
+    if args.learning == "repetitive" and ilc_only:
+        raise ValueError(f"{ilc_only[0]} applies with --learning ilc only (the repetitive "
+                         "controller's gain is set from the loop)")
+    q = {} if args.q_cutoff is None else {"q_cutoff_hz": args.q_cutoff}
+    ilc_kw: dict = {"form": args.l_form or "inverse", **q}
     if args.learning_gain is not None:
         ilc_kw["learning_gain"] = args.learning_gain
-    ilc = ILCParams(**ilc_kw)
     kw = {} if args.pre_lines is None else {"pre_lines": args.pre_lines}
-    if args.learning == "none":
-        given = [o for o, v in (("--q-cutoff", args.q_cutoff), ("--pre-lines", args.pre_lines),
-                                ("--learning-gain", args.learning_gain)) if v is not None]
-        if given:
-            raise ValueError(f"{given[0]} applies with --learning ilc or repetitive")
-    return LearningParams(mode=args.learning, ilc=ilc, **kw)
+    if args.learning == "repetitive":
+        kw["repetitive"] = RCParams(**q)
+    return LearningParams(mode=args.learning, ilc=ILCParams(**ilc_kw), **kw)
 
 
 def _baseline(args, platform, result, sample, pitch, table) -> dict:

@@ -10,19 +10,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from ..validation import check_choice, check_instance, check_int_range
-from .dispatch import LEARNING_MODES, REPETITIVE_AVAILABLE, LearnArrays, no_learning
+from .dispatch import LEARNING_MODES, LearnArrays, no_learning
 from .ilc import ILCParams, design_ilc
 from .names import LEARNING_NAMES
+from .repetitive import RCParams, design_rc
 
 if TYPE_CHECKING:
     from ..loop import LoopConfig
     from ..scan.platform import TwoAxisConfig
     from ..scan.trajectories import ScanParams
 
-"""Learning modes by name: none, ilc, repetitive."""
 MAX_PRE_LINES = 1000
 """Most lines learned on before the image."""
 
@@ -37,9 +37,9 @@ class LearningParams:
         The learning (default none).
     ilc : ILCParams
         Design of the iterative learning controller (mode "ilc").
-    repetitive : object, optional
-        Design of the repetitive controller (mode "repetitive";
-        :mod:`piezoscan.learning.repetitive`).
+    repetitive : RCParams, optional
+        Design of the repetitive controller (mode "repetitive"; default
+        :class:`~piezoscan.learning.repetitive.RCParams()`).
     pre_lines : int
         Lines run before the image with learning on, added to the scan's settling lines
         (0-1000; default 20): the image is taken after learning.
@@ -55,7 +55,7 @@ class LearningParams:
 
     mode: str = "none"
     ilc: ILCParams = field(default_factory=ILCParams)
-    repetitive: Any = None
+    repetitive: RCParams | None = None
     pre_lines: int = 20
     design: LoopConfig | None = None
 
@@ -63,9 +63,7 @@ class LearningParams:
         check_choice("learning", self.mode, LEARNING_NAMES)
         check_instance("ilc", self.ilc, ILCParams)
         check_int_range("pre_lines", self.pre_lines, 0, MAX_PRE_LINES)
-        if self.mode == "repetitive" and not REPETITIVE_AVAILABLE:
-            raise ValueError("learning = 'repetitive' needs piezoscan.learning.repetitive, "
-                             "which this version does not have yet; use 'ilc' or 'none'")
+        check_instance("repetitive", self.repetitive, RCParams, optional=True)
 
     @property
     def on(self) -> bool:
@@ -88,9 +86,7 @@ class LearningParams:
         if self.mode == "ilc":
             p, s = design_ilc(cx, n, k0, self.ilc, design_config=self.design)
         else:
-            from . import repetitive
-
-            p, s = repetitive.design_rc(cx, n, k0, self.repetitive, design_config=self.design)
+            p, s = design_rc(cx, n, k0, self.repetitive, design_config=self.design)
         return LearnArrays(LEARNING_MODES[self.mode], p, s), no_learning()
 
 

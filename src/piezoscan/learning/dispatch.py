@@ -14,7 +14,6 @@ Each sample the kernel passes the axis's tracking error ``e = x_m - y`` (m) to
 
 from __future__ import annotations
 
-import importlib
 from typing import NamedTuple
 
 import numpy as np
@@ -22,29 +21,9 @@ import numpy as np
 from .._jit import njit
 from .ilc import ilc_step
 from .names import LEARNING_MODES
+from .repetitive import rc_step
 
 NONE_MODE, ILC_MODE, RC_MODE = (LEARNING_MODES[k] for k in ("none", "ilc", "repetitive"))
-
-
-@njit(cache=True, inline="always")
-def _rc_missing(p, s, e):
-    """Stand-in while :mod:`piezoscan.learning.repetitive` has no ``rc_step``: adds nothing."""
-    return 0.0
-
-
-def _find_rc_step():
-    """``rc_step`` of :mod:`piezoscan.learning.repetitive`, or None when it does not exist."""
-    try:
-        module = importlib.import_module(".repetitive", __package__)
-    except ImportError:
-        return None
-    return getattr(module, "rc_step", None)
-
-
-_RC_STEP = _find_rc_step()
-rc_step = _RC_STEP if _RC_STEP is not None else _rc_missing
-REPETITIVE_AVAILABLE = _RC_STEP is not None
-"""Whether the repetitive controller's kernel exists (mode 2 is refused without it)."""
 
 
 class LearnArrays(NamedTuple):
@@ -73,5 +52,5 @@ def learning_step(mode, p, s, e):
     return 0.0
 
 
-__all__ = ["LEARNING_MODES", "LearnArrays", "REPETITIVE_AVAILABLE", "learning_step",
+__all__ = ["LEARNING_MODES", "LearnArrays", "learning_step",
            "no_learning", "rc_step"]
