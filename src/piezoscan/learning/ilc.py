@@ -20,8 +20,9 @@ repeat: index ``j + m`` is taken modulo ``N``.
   (``conj(T) / (|T|^2 + (r |T|_max)^2)``), band-limited by a Gaussian of -3 dB frequency
   ``l_bandwidth_hz`` (its documented bandwidth), made a non-causal FIR by an inverse FFT and
   truncated with a Hann window to ``|m| <= l_half_taps``; or the simple form, a gain and a
-  phase lead: ``L e[j] = g e[j + lead]`` with ``g = learning_gain / T(0)`` (V/m) and the lead
-  in samples. ``learning_gain`` scales either L.
+  phase lead: ``L e[j] = g e[j + lead]`` with ``g = learning_gain / max |T|`` below the Q
+  cut-off (V/m) and the lead in samples (T's phase delay at the Q cut-off).
+  ``learning_gain`` scales either L.
 
 On the DFT bins of the period the update is ``U <- Q (1 - L T) U + Q L E0``: it converges
 monotonically, bin by bin, when ``|Q (1 - L T)| < 1`` (:func:`convergence_factor`), to the
@@ -64,11 +65,10 @@ P_TAPS = 5
 S_COUNT, S_J = 0, 1
 S_U = 2
 
-"""Forms of the learning filter L: the regularised model inverse, or a gain and a lead."""
 Q_CUTOFF_HZ = Interval(1.0, 1e6, unit="Hz")
 """Cut-off of the Q filter, 1 Hz to 1 MHz (and below the Nyquist frequency)."""
 LEARNING_GAIN = Interval(0.0, 2.0, low_open=True, high_open=True)
-"""Learning gain, (0, 2): 1 is the full model inverse (or 1 / T(0) for the lead form)."""
+"""Learning gain, (0, 2): 1 is the full model inverse (or 1 / max |T| for the lead form)."""
 REGULARIZATION = Interval(0.0, 1.0)
 """Regularisation r of the inverse, relative to the peak of |T|, [0, 1]."""
 MAX_HALF_TAPS = 4096
@@ -98,11 +98,12 @@ class ILCParams:
         r of the regularised inverse, relative to the peak of |T| (``REGULARIZATION``; default
         0.02).
     lead_samples : int or None
-        Lead of the simple form, samples (0-4096; ``None``: the group delay of T at low
-        frequency, rounded).
+        Lead of the simple form, samples (0-4096; ``None``: T's phase delay at the Q cut-off,
+        rounded, at least 1).
     l_half_taps : int or None
-        Half-length of L's FIR, samples (1-4096; ``None``: 3 sample periods of the Gaussian's
-        width, as Q).
+        Half-length of L's FIR, samples (1-4096; ``None``: ceil(3 sigma) + 4, at least 4, with
+        sigma the band-limiting Gaussian's width in samples; short for wide L bands: above
+        about ``l_bandwidth_hz`` = 2.4 kHz give it).
 
     Raises
     ------
