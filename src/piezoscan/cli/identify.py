@@ -139,9 +139,7 @@ def _check_frf_options(args: argparse.Namespace, out: Path) -> None:
 
     if args.modes != "1" and args.kind != "frf":
         raise ValueError("--modes applies to --kind frf only")
-    text = args.modes.strip()
-    args.n_modes = check_modes("--modes", text if text.lower() == "auto" or
-                               not text.lstrip("+-").isdigit() else int(text))
+    args.n_modes = check_modes("--modes", args.modes)
     if args.frf_out is None:
         return
     if args.kind != "frf":

@@ -63,8 +63,7 @@ def _n_modes(args: argparse.Namespace) -> int | None:
     if args.model:
         raise ValueError(f"--modes {args.modes!r} applies to --frf only; the model file gives "
                          "the modes")
-    text = args.modes.strip()
-    return check_modes("--modes", text if not text.lstrip("+-").isdigit() else int(text))
+    return check_modes("--modes", args.modes)
 
 
 def _mode_lines(stage, lines: list[str]) -> None:

@@ -383,10 +383,7 @@ def _finish(rec, method, q, J, r, ys, taus, free, info) -> CreepFit:
     errors = {"gains": std_g.tolist(), "time_constants_s": std_tau.tolist(),
               "creep_fraction": float(std[n_par]), "fast_displacement_m": float(std[n_par + 1])}
     k0, k1, ks, dt = info["k0"], info["k1"], info["ks"], info["dt"]
-    t = (np.arange(ks, k1) - k0) * dt
-    resp = np.ones(t.shape[0])
-    for tau, g in zip(params.time_constants_s, params.gains, strict=True):
-        resp += g * -np.expm1(-t / tau)
+    resp = creep_step_response(params, (np.arange(ks, k1) - k0) * dt)
     x_fit = np.full(rec.n, np.nan)
     x_fit[ks:k1] = info["x_before"] + x_fast * resp
     resid = rec.x[ks:k1] - x_fit[ks:k1]

@@ -48,10 +48,16 @@ def _quiet_frf(f, wn, zeta, gain, dt, tau):
 
 
 def check_modes(name: str, modes: int | str) -> int | None:
-    """The number of modes to fit, 1 to ``MAX_MODES``, or None for ``"auto"``."""
+    """The number of modes to fit, 1 to ``MAX_MODES``, or None for ``"auto"``.
+
+    A string of digits (a command line's ``--modes 2``) is that number.
+    """
     if isinstance(modes, str):
-        if modes.strip().lower() == "auto":
+        text = modes.strip()
+        if text.lower() == "auto":
             return None
+        if text.lstrip("+-").isdigit():
+            return check_int_range(name, int(text), 1, MAX_MODES)
         raise ValueError(f"{name} = {modes!r} is not a number of modes (1 to {MAX_MODES}) or "
                          "'auto'")
     return check_int_range(name, modes, 1, MAX_MODES)
