@@ -119,6 +119,14 @@ def estimate_frf(
     return f, H, np.nan_to_num(coh), Puu
 
 
+def modal_from_half_power(f_peak: float, zeta: float, peak_magnitude: float) -> tuple[float, float]:
+    """(wn in rad/s, DC gain) of the mode whose resonance peaks at ``f_peak`` (Hz) with
+    ``peak_magnitude`` (m/V), for damping ``zeta``: the peak of |H| is at wn sqrt(1 - 2 zeta^2)
+    and its height is the gain / (2 zeta sqrt(1 - zeta^2)) (eq. 10)."""
+    wn = 2 * math.pi * f_peak / math.sqrt(max(1e-6, 1 - 2 * zeta * zeta))
+    return wn, peak_magnitude * 2 * zeta * math.sqrt(1 - zeta * zeta)
+
+
 def half_power(f: np.ndarray, mag: np.ndarray, peak: int | None = None
                ) -> tuple[float, float, float]:
     """(peak frequency, lower, upper half-power frequency) of a resonance in ``|H|`` (Hz).

@@ -23,7 +23,13 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..validation import DC_GAIN_M_PER_V, MAX_MODES, check_int_range
-from .frf import PEAK_PROMINENCE_DB, find_resonances, half_power, zoh_frf
+from .frf import (
+    PEAK_PROMINENCE_DB,
+    find_resonances,
+    half_power,
+    modal_from_half_power,
+    zoh_frf,
+)
 
 __all__ = ["DELAY_BOUNDS", "MAX_HALF_POWER_DISAGREEMENT", "MAX_RELATIVE_RESIDUAL",
            "MODEL_ERROR_FLOOR", "check_modes", "frf_warnings", "frf_weights",
@@ -219,8 +225,8 @@ def modes_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, n_modes: int | None,
                              "band leaves the frequencies between its neighbours; use a finer "
                              "resolution or fewer modes") from None
         z = min(max((f2 - f1) / (2.0 * fp), 1e-3), 0.5)
-        rows.append([2 * math.pi * fp / math.sqrt(1 - 2 * z * z), z,
-                     mag[i] * 2 * z * math.sqrt(1 - z * z)])
+        wn, gain = modal_from_half_power(fp, z, mag[i])
+        rows.append([wn, z, gain])
         hp.append([f1, f2])
     modes = np.array(rows)
     tau = float(delay) / dt if delay is not None else _grid_delay(fu, Hu, dt, modes)

@@ -43,6 +43,7 @@ from .frf import (
     delay_guess,
     estimate_frf,
     half_power,
+    modal_from_half_power,
     period_samples,
     zoh_frf,
 )
@@ -465,8 +466,7 @@ def _frf_guess(fu: np.ndarray, Hu: np.ndarray, dt: float, delay: float | None) -
     if not 0.0 < z_hp < 1.0:
         raise ValueError(f"the half-power band of the resonance gives zeta = {z_hp:.3g}: not "
                          "an underdamped mode")
-    wn0 = 2 * math.pi * fp / math.sqrt(max(1e-6, 1 - 2 * z_hp**2))
-    g0 = float(np.abs(Hu).max()) * 2 * z_hp * math.sqrt(1 - z_hp**2)
+    wn0, g0 = modal_from_half_power(fp, z_hp, float(np.abs(Hu).max()))
     guess = {"wn": wn0, "zeta": z_hp, "gain": g0, "zeta_half_power": z_hp, "f_peak_hz": fp,
              "f_half_power_low_hz": f1, "f_half_power_high_hz": f2}
     if delay is None:
