@@ -254,3 +254,16 @@ def test_a_rate_below_twice_the_highest_mode_is_refused_naming_it():
     stage = StageParams.from_modes([PAPER, SECOND])
     with pytest.raises(ValueError, match=r"twice the highest mode \(6400 Hz\)"):
         recommend(stage, 6000.0)
+
+
+def test_a_tie_in_mean_delay_goes_to_the_lower_worst_case_then_the_lower_rms_error():
+    from piezoscan.shaping.recommend import Candidate, _rank
+
+    def cand(name, delay, worst, rms, meets=True):
+        return Candidate(name, np.ones(1), None, 2 * delay, delay, worst / 2, worst, (1.0, 0.0),
+                         rms_error_um=rms, meets=meets)
+
+    ranked = _rank([cand("a", 25.803, 0.018, 0.1), cand("b", 25.801, 0.035, 0.05),
+                    cand("c", 25.802, 0.018, 0.2), cand("d", 20.0, 0.3, 0.0, meets=False),
+                    cand("e", 30.0, 0.001, 0.0)])
+    assert [c.name for c in ranked] == ["a", "c", "b", "e", "d"]

@@ -141,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
                     threshold=args.threshold, vibration_tolerance=args.vibration_tolerance,
                     actuator=actuator)
     lines += [_settings_line(rec),
-              "rank: shapers within the threshold by mean delay (ties by RMS error), then the "
+              "rank: shapers within the threshold by mean delay (ties by worst case, then RMS "
+              "error), then the "
               "others by worst-case vibration", rec.table()]
     lines += [f"skipped {name}: {why}" for name, why in rec.skipped]
     lines.append(f"recommended: {rec.best.name}")

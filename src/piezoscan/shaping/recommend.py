@@ -14,8 +14,9 @@ and convolved, as the loop builds it: :meth:`piezoscan.loop.LoopConfig.shaper_ta
 
 **Ranking rule.** A shaper *meets* the threshold when its worst-case residual vibration (the
 worst over every mode's band and damping ratios) is <= ``threshold`` (default 5 %). Shapers
-that meet it come first, by mean delay (shortest first; mean delays equal within 0.01 sample
-count as a tie, broken by the RMS tracking error); then those that do not, by worst-case
+that meet it come first, by mean delay (shortest first; mean delays that round to the same
+0.01 sample count as a tie, broken by the lower worst-case vibration, then by the RMS tracking
+error); then those that do not, by worst-case
 vibration. The first is recommended. When none meets the threshold the most robust one
 (lowest worst case) is recommended and the reasons say so. A stage of one mode is the case
 ``n_modes = 1`` of the same rule.
@@ -337,7 +338,8 @@ def _rank(cands: list[Candidate]) -> list[Candidate]:
     """Order the candidates by the module's ranking rule."""
     def key(c: Candidate):
         if c.meets:
-            return (0, round(c.mean_delay_samples / _TIE_SAMPLES), c.rms_error_um)
+            return (0, round(c.mean_delay_samples / _TIE_SAMPLES), c.worst_vibration,
+                    c.rms_error_um)
         return (1, c.worst_vibration, c.mean_delay_samples)
 
     return sorted(cands, key=key)
