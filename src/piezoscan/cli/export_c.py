@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..learning.names import LEARNING_NAMES
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the command's arguments on ``parser``."""
@@ -14,6 +16,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="identified model file: replaces the scenario's stage and actuator")
     parser.add_argument("--float", action="store_true",
                         help="single-precision arithmetic (the interface stays double)")
+    parser.add_argument("--learning", choices=LEARNING_NAMES, default="none",
+                        help="learning control in the exported controller (default none)")
+    parser.add_argument("--period-samples", type=int, default=None, metavar="N",
+                        help="learning: samples of one line pair (default: the period of the "
+                             "scenario's sine, triangle or square reference)")
+    parser.add_argument("--q-cutoff", type=float, default=None, metavar="HZ",
+                        help="learning: cut-off of the zero-phase Q filter, Hz (default 600 "
+                             "for ilc, 500 for repetitive)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -25,11 +35,37 @@ def run(args: argparse.Namespace) -> int:
     if args.model is not None:
         scenario = scenario_with_model(scenario, args.model)
     precision = "float" if args.float else "double"
+    learn = _learning(args, scenario)
     files = export_c(scenario.config, args.out, precision, desired=scenario.desired(),
-                     origin=Path(args.scenario).name)
+                     origin=Path(args.scenario).name, learning=learn)
     cfg = scenario.config
     print(f"exported {cfg.controller} ({precision}, shaper {cfg.shaper}, "
           f"{cfg.sample_rate_hz / 1e3:g} kHz) to {args.out}: " + ", ".join(p.name for p in files))
+    if learn is not None:
+        from ..export.c_learning import LearningExport
+
+        print(f"learning: {LearningExport(learn).describe(precision)}")
     print(f"self-test: make -C {args.out} selftest; the whole loop in C on the simulated plant: "
           f"make -C {args.out} pz_rt_sim && {args.out}/pz_rt_sim --no-sleep")
     return 0
+
+
+def _learning(args: argparse.Namespace, scenario):
+    """The learning arrays the options ask for (None without learning)."""
+    if args.learning == "none":
+        given = [o for o, v in (("--period-samples", args.period_samples),
+                                ("--q-cutoff", args.q_cutoff)) if v is not None]
+        if given:
+            raise ValueError(f"{given[0]} applies with --learning ilc or repetitive")
+        return None
+    from ..export.c_learning import design_learning, reference_period_samples
+    from ..learning.ilc import ILCParams
+    from ..learning.repetitive import RCParams
+
+    cfg = scenario.config
+    n = args.period_samples
+    if n is None:
+        n = reference_period_samples(scenario.reference, cfg.sample_rate_hz)
+    kw = {} if args.q_cutoff is None else {"q_cutoff_hz": args.q_cutoff}
+    params = ILCParams(**kw) if args.learning == "ilc" else RCParams(**kw)
+    return design_learning(cfg, args.learning, n, 0, params)

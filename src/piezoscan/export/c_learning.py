@@ -72,6 +72,32 @@ def design_learning(config, mode: str, period_samples: int, start_sample: int = 
     return LearnArrays(ILC_MODE if mode == "ilc" else RC_MODE, p, s)
 
 
+PERIODIC_KINDS = ("triangle", "sine", "square")
+"""Reference kinds with a period the learning can take as its line pair."""
+
+
+def reference_period_samples(reference, sample_rate_hz: float) -> int:
+    """N, samples of one period of a scenario's periodic reference (its line pair).
+
+    Raises ``ValueError`` (one line) for a reference without a period or a period that is not
+    a whole number of samples (the stored correction would slide along the period), naming
+    the nearest frequencies that are.
+    """
+    if reference.kind not in PERIODIC_KINDS or not reference.frequency_hz:
+        raise ValueError(f"learning needs a periodic reference to learn on: reference.kind = "
+                         f"{reference.kind!r} has no period; use one of "
+                         f"{', '.join(PERIODIC_KINDS)}, or give --period-samples")
+    f = float(reference.frequency_hz)
+    per = sample_rate_hz / f
+    n = int(round(per))
+    if n < 2 or abs(per - n) > 1e-6 * per:
+        lo, hi = (sample_rate_hz / max(m, 1) for m in (int(np.ceil(per)), int(np.floor(per))))
+        raise ValueError(f"reference.frequency_hz = {f:g} gives a period of {per:.6g} samples at "
+                         f"{sample_rate_hz:g} Hz; learning needs a whole number: use {lo:.6g} or "
+                         f"{hi:.6g} Hz, or give --period-samples")
+    return n
+
+
 @dataclass(frozen=True)
 class LearningExport:
     """The learning part of the generated controller (see the module docstring)."""
@@ -212,5 +238,5 @@ def learning_replay(config, learn: LearnArrays, x_d: np.ndarray,
     return u_a, sat
 
 
-__all__ = ["INIT_CODE", "LearningExport", "NO_LEARNING_END_PERIOD", "STRUCT_FIELDS",
-           "design_learning", "learning_replay"]
+__all__ = ["INIT_CODE", "LearningExport", "NO_LEARNING_END_PERIOD", "PERIODIC_KINDS",
+           "STRUCT_FIELDS", "design_learning", "learning_replay", "reference_period_samples"]
