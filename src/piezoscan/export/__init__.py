@@ -11,6 +11,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "CompileError": ".c_build",
     "find_compiler": ".c_build",
     "generate_controller": ".c_controller",
+    "design_learning": ".c_learning",
     "runner_files": ".c_runner",
     "run_sil": ".sil",
     "run_scenario_sil": ".sil",
