@@ -26,5 +26,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "LearningParams": ".config",
     "LEARNING_NAMES": ".names",
     "closed_loop": ".model",
+    "RCParams": ".repetitive",
+    "design_rc": ".repetitive",
+    "rc_condition": ".repetitive_stability",
 })
 __all__ = __dir__()
