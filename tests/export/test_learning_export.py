@@ -252,9 +252,9 @@ def test_an_unknown_learning_mode_is_refused_in_one_line(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def c_loop_errors(tmp_path_factory):
-    """RMS |x_m - y| per line pair of pz_rt_sim (the whole loop in C, sensor noise off) on a
-    50 Hz triangle of 20 line pairs, for each learning mode."""
+def c_loops(tmp_path_factory):
+    """pz_rt_sim (the whole loop in C, sensor noise off) on a 50 Hz triangle of 20 line pairs,
+    for each learning mode: (config, learning arrays, x_d, the runner's record)."""
     import dataclasses
 
     from piezoscan.scan.scanner import scan_platform
@@ -272,16 +272,37 @@ def c_loop_errors(tmp_path_factory):
         proc = subprocess.run([str(exe), "--no-sleep", "--record", str(d / "r.csv")],
                               capture_output=True, text=True, timeout=60, check=False)
         assert proc.returncode == 0, proc.stdout + proc.stderr
-        rec = np.loadtxt(d / "r.csv", delimiter=",", skiprows=1)
-        err = (rec[:, 2] - rec[:, 3]).reshape(20, N)  # x_m - y, m
-        out[mode] = np.sqrt(np.mean(err**2, axis=1))
+        out[mode] = (cfg, learn, x_d, np.loadtxt(d / "r.csv", delimiter=",", skiprows=1))
     return out
 
 
+def _rms_per_line_pair(rec: np.ndarray) -> np.ndarray:
+    err = (rec[:, 2] - rec[:, 3]).reshape(-1, N)  # x_m - y, m
+    return np.sqrt(np.mean(err**2, axis=1))
+
+
 @pytest.mark.parametrize("mode", ["ilc", "repetitive"])
-def test_the_exported_learning_learns_in_the_c_loop_on_the_simulated_plant(c_loop_errors, mode):
-    alone, learned = c_loop_errors["none"], c_loop_errors[mode]
+def test_the_exported_learning_learns_in_the_c_loop_on_the_simulated_plant(c_loops, mode):
+    alone, learned = _rms_per_line_pair(c_loops["none"][3]), _rms_per_line_pair(c_loops[mode][3])
     # measured RMS per line pair: 94 nm alone; 6.3 nm (ILC), 7.6 nm (RC) after 20 line pairs
     assert learned[0] == pytest.approx(alone[0], rel=0.01)  # the first line pair: nothing yet
     assert learned[-1] < alone[-1] / 5.0
     assert np.max(learned[-5:]) < alone[-1] / 5.0
+
+
+@pytest.mark.parametrize("mode", ["ilc", "repetitive"])
+def test_the_c_loop_with_learning_is_the_python_loop_with_learning_bit_for_bit(c_loops, mode):
+    """The scan kernel's X axis (no coupling, no noise) is the single-axis loop with learning."""
+    import dataclasses
+
+    from piezoscan.learning.dispatch import no_learning
+    from piezoscan.loop import SIGNAL_COLUMNS
+    from piezoscan.scan.platform import TwoAxisConfig, TwoAxisRunner
+
+    cfg, learn, x_d, rec = c_loops[mode]
+    runner = TwoAxisRunner(TwoAxisConfig(x=cfg, y=dataclasses.replace(cfg)),
+                           learning=(LearnArrays(learn.mode, learn.p, learn.s.copy()),
+                                     no_learning()))
+    ox, _ = runner.run(x_d, np.full_like(x_d, 10e-6))
+    for name, col in (("x_m", 2), ("y", 3), ("u_a", 4)):
+        np.testing.assert_array_equal(rec[:, col], ox[:, SIGNAL_COLUMNS[name]], err_msg=name)
