@@ -208,3 +208,16 @@ def test_q_filter_is_a_zero_phase_triangle_at_its_cutoff_between_0_and_1():
     assert f[np.argmax(Q < 0.5)] == pytest.approx(500.0, rel=0.01)  # -6 dB at the cut-off
     np.testing.assert_allclose(RCParams(q_cutoff_hz=12.5e3).q_filter(50e3), [0.25, 0.5, 0.25])
     np.testing.assert_array_equal(RCParams(q_cutoff_hz=0.0).q_filter(50e3), [1.0])
+
+
+def test_an_unstable_feedback_loop_is_refused_and_the_loop_is_unstable_indeed():
+    from piezoscan.control import PIDParams
+    from piezoscan.loop import simulate
+
+    cfg = LoopConfig(controller="pid", pid=PIDParams(kp=150.0))
+    with pytest.raises(ValueError, match=r"needs a stable feedback loop: the linearised loop "
+                                         r"has a pole at \|z\| = 1\.\d+ \(must be < 1\)"):
+        design_rc(cfg, N)
+    # the loop itself, held at 10 um: it oscillates between the amplifier's limits
+    u_a = simulate(cfg, np.full(15000, 10e-6)).u_a[10000:]
+    assert np.ptp(u_a) == pytest.approx(cfg.amplifier.u_max - cfg.amplifier.u_min)
