@@ -71,7 +71,7 @@ def test_each_axis_of_a_scan_equals_the_single_axis_loop_on_its_trajectory():
 @pytest.mark.parametrize("x_stage", [StageParams(), CASES["rmrac_two_modes_creep"].stage])
 def test_coupled_stage_matches_python_control_4_state_model(x_stage):
     """The drives v = u_a + h/kv recorded by the loop, fed through python-control's ZOH
-    discretisation of the coupled stage (4 states, or 6 with a second mode on X), give the
+    discretisation of the coupled stage (4 states; 8 with a second mode on both axes), give the
     positions of the kernel."""
     cfg = TwoAxisConfig(x=LoopConfig(controller="open", stage=x_stage), coupling=(0.03, -0.015))
     xd, yd = _paths(3000)
