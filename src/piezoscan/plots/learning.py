@@ -6,6 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from .style import axis_label, decorate, figure
 
@@ -30,14 +31,15 @@ def learning_figure(panels: Mapping[str, Mapping[str, Mapping]], log: bool = Tru
             if not le:
                 continue
             ax.plot(le["line"], le["rms_nm"], marker=".", ms=3, lw=1.0,
-                    label=f"{label} ({le['converged_rms_nm']:.1f} nm)")
+                    label=f"{label}: converged {le['converged_rms_nm']:.1f} nm")
             first = min(first, le["line"][0])
         if first < 0:
-            ax.axvspan(first - 0.5, -0.5, color="0.9", zorder=0)
+            ax.axvspan(first - 0.5, -0.5, color="0.9", zorder=0, label="before the image")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         if log:
             ax.set_yscale("log")
         decorate(ax, axis_label("line (negative: before the image)"), None, title,
-                 legend={"fontsize": 8, "title": "converged", "title_fontsize": 8},
+                 legend={"fontsize": 8},
                  grid=True)
     axes[0].set_ylabel(axis_label("RMS x error per line", "nm"))
     return fig
