@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import closed_loop
+from .ilc import fir_response
+from .model import closed_loop, evaluate
 from .repetitive import DEFAULT_GAIN_AT_FUNDAMENTAL, RCParams
 
 GRID_POINTS = 8192
@@ -84,20 +85,16 @@ def _grid(T, dt: float) -> np.ndarray:
 
 
 def loop_response(T, w: np.ndarray) -> np.ndarray:
-    """T(e^{jw}) at angles ``w`` (rad/sample), through python-control's frequency response."""
-    resp = T.frequency_response(w / T.dt)
-    return np.asarray(resp.complex, dtype=complex).reshape(w.shape)
+    """T(e^{jw}) at angles ``w`` (rad/sample) (:func:`piezoscan.learning.model.evaluate`)."""
+    w = np.asarray(w, dtype=float)
+    return evaluate(T, np.exp(1j * w)).reshape(w.shape)
 
 
 def q_response(q: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The zero-phase Q(e^{jw}) = sum_j q_j e^{-jwj}, j = -L..L: for symmetric taps the real
-    q_0 + 2 Re sum_{j>0} q_j e^{-jwj} (Horner's rule in e^{-jw})."""
+    """The zero-phase Q(e^{jw}) = sum_j q_j e^{-jwj}, j = -L..L, real for symmetric taps
+    (:func:`piezoscan.learning.ilc.fir_response`)."""
     half = (q.shape[0] - 1) // 2
-    z = np.exp(-1j * np.asarray(w, dtype=float))
-    acc = np.zeros(z.shape, dtype=complex)
-    for j in range(half, 0, -1):
-        acc = (acc + q[half + j]) * z
-    return q[half] + 2.0 * acc.real
+    return fir_response(q, half, np.asarray(w, dtype=float) / (2.0 * np.pi), 1.0).real
 
 
 def rc_condition(config, period_samples: int, params: RCParams | None = None) -> RCCondition:
