@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from piezoscan.control.registry import PID_MODE, RMRAC_MODE
+
 SOURCE = Path(__file__).with_name("loop.c")
 CFLAGS = ("-O2", "-shared", "-fPIC")
 _LIB: ctypes.CDLL | None = None
@@ -35,12 +37,25 @@ _ARGTYPES = [
 ]
 
 
-BLOCKS = ("pz_sensor_step", "pz_fir_step", "pz_rmrac_step", "pz_rmrac_report", "pz_pid_step",
-          "pz_pid_report", "pz_feedforward_step", "pz_feedforward_report",
-          "pz_stage_position", "pz_second_order_step", "pz_linearize", "pz_amplifier_step",
-          "pz_bouc_wen_step",
-          "pz_actuator_drive", "pz_creep_step")
-"""The package's C functions the loop calls."""
+BLOCKS = ("pz_sensor_step", "pz_rmrac_step", "pz_rmrac_report", "pz_pid_step", "pz_pid_report",
+          "pz_feedforward_step", "pz_feedforward_report", "pz_chain_step",
+          "pz_stage_position", "pz_second_order_step", "pz_actuator_drive", "pz_creep_step")
+"""The package's C functions the loop calls (and, through pz_chain_step, the shaper,
+linearizer, amplifier and observer)."""
+
+DISPATCH = f"""/* piezoscan.control.dispatch at run time: the chain calls the run's controller
+ * (its mode, piezoscan.control.registry.MODES); the generated code names one instead. */
+static int pz_loop_mode;
+#define PZ_CONTROLLER_STEP(p, s, r, xm, xm_dot, y, dt) \\
+    (pz_loop_mode == {RMRAC_MODE} ? pz_rmrac_step(p, s, r, xm, xm_dot, y, dt) \\
+     : pz_loop_mode == {PID_MODE} ? pz_pid_step(p, s, r, xm, xm_dot, y, dt) \\
+     : pz_feedforward_step(p, s, r, xm, xm_dot, y, dt))
+#define PZ_CONTROLLER_REPORT(p, s, saturated, u_applied, dt) do {{ \\
+    if (pz_loop_mode == {RMRAC_MODE}) pz_rmrac_report(p, s, saturated, u_applied, dt); \\
+    else if (pz_loop_mode == {PID_MODE}) pz_pid_report(p, s, saturated, u_applied, dt); \\
+    else pz_feedforward_report(p, s, saturated, u_applied, dt); \\
+}} while (0)
+"""
 
 
 def full_source() -> str:
@@ -49,7 +64,7 @@ def full_source() -> str:
 
     return "\n".join([
         "#include <math.h>", "typedef double pz_real;", precision_prelude("double"),
-        layout_enums(), c_functions(BLOCKS), SOURCE.read_text(),
+        layout_enums(), DISPATCH, c_functions(BLOCKS), SOURCE.read_text(),
     ])
 
 

@@ -2,39 +2,14 @@
  * The closed loop of one piezoscan axis in plain C, for the speed benchmark.
  *
  * This file holds only the loop (piezoscan.loop.run_kernel). The blocks' C is the package's
- * own (the .c files beside the package modules, the code `piezoscan export-c` ships), put in
- * front of this file by loop_c/__init__.py with the layout enums generated from the Python
- * constants. Compiled
- * without -ffast-math it gives the signals of the numba loop bit for bit.
+ * own (the .c files beside the package modules, the code `piezoscan export-c` ships, the
+ * controller side its pz_chain_step), put in front of this file by loop_c/__init__.py with the
+ * layout enums generated from the Python constants and the controller chosen at run time.
+ * Compiled without -ffast-math it gives the signals of the numba loop bit for bit.
  *
  * ``out`` is n x 13, row-major, columns as piezoscan.loop.SIGNALS[2:].
  */
 #define N_OUT 13
-
-/* controller.dispatch: 0 open, 1 PID, 2 RMRAC (piezoscan.control.registry.MODES) */
-static pz_real controller_step(int mode, const pz_real *p, pz_real *s, pz_real r, pz_real xm,
-                               pz_real xm_dot, pz_real y, pz_real dt)
-{
-    if (mode == 2) return pz_rmrac_step(p, s, r, xm, xm_dot, y, dt);
-    if (mode == 1) return pz_pid_step(p, s, r, xm, xm_dot, y, dt);
-    return pz_feedforward_step(p, s, r, xm, xm_dot, y, dt);
-}
-
-static void report_saturation(int mode, const pz_real *p, pz_real *s, int saturated,
-                              pz_real u_applied, pz_real dt)
-{
-    if (mode == 2) pz_rmrac_report(p, s, saturated, u_applied, dt);
-    else if (mode == 1) pz_pid_report(p, s, saturated, u_applied, dt);
-    else pz_feedforward_report(p, s, saturated, u_applied, dt);
-}
-
-int run_loop(long n, const double *x_d, const double *f, const double *noise, double dt,
-             const double *taps, long ntaps, double *shaper_buf, double r_scale,
-             const double *Adm, const double *Bdm, double *s_ref, int mode, const double *cp,
-             double *cs, int lin_on, const double *p_obs, double *s_obs, const double *amp_p,
-             const double *p_act, double *s_act, const double *p_creep, double *s_creep,
-             int n_creep, const double *Ad, const double *Bd,
-             double *s_stage, int n_modes, const double *sens_p, double *s_sens, double *out);
 
 int run_loop(long n, const double *x_d, const double *f, const double *noise, double dt,
              const double *taps, long ntaps, double *shaper_buf, double r_scale,
@@ -44,19 +19,16 @@ int run_loop(long n, const double *x_d, const double *f, const double *noise, do
              int n_creep, const double *Ad, const double *Bd,
              double *s_stage, int n_modes, const double *sens_p, double *s_sens, double *out)
 {
+    pz_loop_mode = mode;
     for (long k = 0; k < n; k++) {
         double x = pz_stage_position(s_stage, n_modes);
         double y = pz_sensor_step(sens_p, s_sens, x, noise[k]);
         /* controller side: chain.chain_step */
-        double r = pz_fir_step(taps, shaper_buf, ntaps, x_d[k]) / r_scale;
-        double xm = s_ref[0];
-        double u = controller_step(mode, cp, cs, r, xm, s_ref[1], y, dt);
-        pz_second_order_step(Adm, Bdm, s_ref, 1, r, 0.0);
-        double u_ff = lin_on ? pz_linearize(p_obs, s_obs, u) : u;
+        double rxu[3];
         int sat;
-        double u_a = pz_amplifier_step(amp_p, u_ff, &sat);
-        if (lin_on) pz_bouc_wen_step(p_obs, s_obs, u_a, dt);
-        report_saturation(mode, cp, cs, sat, u_a + (u - u_ff), dt);
+        double u_a = pz_chain_step(taps, shaper_buf, ntaps, r_scale, Adm, Bdm, s_ref, cp, cs,
+                                   lin_on, p_obs, s_obs, amp_p, x_d[k], y, dt, rxu, &sat);
+        double r = rxu[0], xm = rxu[1], u = rxu[2];
         /* plant side: plant.plant_step */
         double h;
         double v = pz_actuator_drive(p_act, s_act, u_a, dt, &h);
