@@ -14,13 +14,12 @@ from piezoscan.creep import (
     Creep,
     CreepParams,
     creep_filter,
-    creep_from_table,
     creep_step_response,
-    creep_to_table,
     log_creep_step_response,
 )
 from piezoscan.export.c_build import compile_c, find_compiler
 from piezoscan.export.c_source import c_array, c_functions, precision_prelude
+from piezoscan.io.model_file import creep_from_table, creep_to_table
 
 needs_cc = pytest.mark.skipif(find_compiler() is None, reason="no C compiler on this machine")
 

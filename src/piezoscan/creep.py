@@ -37,7 +37,6 @@ seconds. The C twin of :func:`creep_step` is ``pz_creep_step`` in ``creep.c``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,13 +54,11 @@ from .validation import (
     show_value,
 )
 
-__all__ = ["LOG_CREEP_GAMMA", "Creep", "CreepParams", "creep_filter", "creep_from_table",
-           "creep_step", "creep_step_response", "creep_to_table", "log_creep_step_response"]
+__all__ = ["LOG_CREEP_GAMMA", "Creep", "CreepParams", "creep_filter", "creep_step",
+           "creep_step_response", "log_creep_step_response"]
 
 LOG_CREEP_GAMMA = Interval(0.0, 0.2, low_open=True)
 """Creep of the logarithmic law per decade, gamma, (0, 0.2] (datasheets: 0.01-0.02)."""
-TABLE_UNITS = {"time_constants_s": "s", "gains": "1"}
-"""Unit of each key of the model file's creep table (:func:`creep_to_table`)."""
 
 
 def _terms(name: str, value: object, interval: Interval) -> tuple[float, ...]:
@@ -320,73 +317,3 @@ def log_creep_step_response(t: np.ndarray | float, gamma_per_decade: float,
     if np.any(~np.isfinite(t)) or np.any(t <= 0.0):
         raise ValueError("t must be finite and > 0 s (the logarithmic law diverges at t = 0)")
     return 1.0 + gamma * np.log10(t / t0)
-
-
-def creep_to_table(params: CreepParams) -> dict:
-    """The model file's ``[creep]`` table of ``params``: time constants (s), gains, units."""
-    return {"time_constants_s": [float(v) for v in params.time_constants_s],
-            "gains": [float(v) for v in params.gains], "units": dict(TABLE_UNITS)}
-
-
-def creep_from_table(d: object, source: str = "<model>") -> CreepParams:
-    """:class:`CreepParams` from a model file's ``[creep]`` table (:func:`creep_to_table`).
-
-    Parameters
-    ----------
-    d : dict
-        The table: ``time_constants_s`` and ``gains`` (arrays of numbers, the same length),
-        optionally ``units`` (which must say s and 1).
-    source : str
-        File name used in messages.
-
-    Raises
-    ------
-    ValueError
-        One line, ``model file NAME: creep.KEY: ...``, naming the key that is missing,
-        unknown, mistyped or out of range.
-    """
-    def fail(key: str, msg: str) -> ValueError:
-        return ValueError(f"model file {source}: creep.{key}: {msg}")
-
-    if not isinstance(d, dict):
-        raise ValueError(f"model file {source}: creep: expected a table, got "
-                         f"{type(d).__name__}")
-    for k in d:
-        if k not in (*TABLE_UNITS, "units"):
-            raise fail(k, f"unknown key (allowed: {', '.join(TABLE_UNITS)}, units)")
-    units = d.get("units", TABLE_UNITS)
-    if not isinstance(units, dict):
-        raise fail("units", f"expected a table, got {type(units).__name__}")
-    for k, v in units.items():
-        if k not in TABLE_UNITS:
-            raise fail(f"units.{k}", "unknown key")
-        if v != TABLE_UNITS[k]:
-            raise fail(f"units.{k}", f"unit {v!r} is not the expected {TABLE_UNITS[k]!r} (the "
-                       "file holds SI values)")
-    values = {}
-    for key, interval in (("time_constants_s", CREEP_TIME_CONSTANT_S), ("gains", CREEP_GAIN)):
-        if key not in d:
-            raise fail(key, "missing key")
-        items = d[key]
-        if not isinstance(items, list):
-            raise fail(key, f"expected an array of numbers, got {items!r}")
-        values[key] = _table_terms(key, items, interval, fail)
-    try:
-        return CreepParams(**values)
-    except ValueError as exc:
-        raise ValueError(f"model file {source}: creep: {exc}") from None
-
-
-def _table_terms(key: str, items: Sequence, interval: Interval, fail) -> tuple[float, ...]:
-    """Each item of a table's array checked as a number inside ``interval``."""
-    if len(items) > MAX_CREEP_TERMS:
-        raise fail(key, f"{len(items)} terms; at most {MAX_CREEP_TERMS} allowed")
-    out = []
-    for i, v in enumerate(items):
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise fail(f"{key}[{i}]", f"expected a number, got {v!r}")
-        try:
-            out.append(interval.check(f"{key}[{i}]", v))
-        except ValueError as exc:
-            raise fail(f"{key}[{i}]", str(exc).removeprefix(f"{key}[{i}] = ")) from None
-    return tuple(out)

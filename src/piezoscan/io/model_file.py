@@ -58,10 +58,16 @@ from typing import Any, NamedTuple
 
 import tomli_w
 
-from ..creep import CreepParams, creep_from_table, creep_to_table
+from ..creep import CreepParams
 from ..hysteresis import DELTA_FORMS, BoucWenParams
 from ..stage import StageParams
-from ..validation import check_choice, check_finite
+from ..validation import (
+    CREEP_GAIN,
+    CREEP_TIME_CONSTANT_S,
+    Interval,
+    check_choice,
+    check_finite,
+)
 
 FORMAT = "piezoscan-model"
 VERSION = 1
@@ -72,6 +78,8 @@ _DELTA_UNIT = {"voltage": "m/(V s)", "rate": "m/V"}
 STAGE_UNITS = {"a0": "1/s^2", "a1": "1/s", "b0": "m/(V s^2)", "b1": "per unit of f"}
 """SI unit of each coefficient of eq (41)."""
 _MODAL = ("natural_frequency_hz", "damping_ratio", "dc_gain_m_per_v")
+CREEP_UNITS = {"time_constants_s": "s", "gains": "1"}
+"""Unit of each key of the ``[creep]`` table."""
 _SOURCE_KEYS = {"file": str, "kind": str, "columns": list, "units": list, "samples": int,
                 "sha256": str, "through_actuator": bool, "units_from": list,
                 "u_limits_v": list, "forced": bool}
@@ -126,12 +134,15 @@ class _Reader:
     def number(self, t: dict, key: str, where: str) -> float:
         if key not in t:
             raise self.fail(f"{where}{key}", "missing key")
-        v = t[key]
+        return self.value(t[key], f"{where}{key}")
+
+    def value(self, v: Any, name: str) -> float:
+        """``v`` as a finite number, or the error naming ``name``."""
         if isinstance(v, bool) or not isinstance(v, int | float):
-            raise self.fail(f"{where}{key}", f"expected a number, got {v!r} ({type(v).__name__})")
+            raise self.fail(name, f"expected a number, got {v!r} ({type(v).__name__})")
         if isinstance(v, int) and not -1e308 < v < 1e308:
-            raise self.fail(f"{where}{key}", "the integer is beyond the range of a float")
-        return self.check(f"{where}{key}", check_finite, v)
+            raise self.fail(name, "the integer is beyond the range of a float")
+        return self.check(name, check_finite, v)
 
     def typed(self, t: dict, key: str, kind: type, where: str, default: Any = None) -> Any:
         if key not in t:
@@ -145,6 +156,19 @@ class _Reader:
             raise self.fail(f"{where}{key}", f"expected {kind.__name__}, got {v!r} "
                             f"({type(v).__name__})")
         return v
+
+    def numbers(self, t: dict, key: str, interval: Interval, where: str) -> tuple[float, ...]:
+        """The array ``t[key]``, each item a number checked inside ``interval``."""
+        if key not in t:
+            raise self.fail(f"{where}{key}", "missing key")
+        items = t[key]
+        if not isinstance(items, list):
+            raise self.fail(f"{where}{key}", f"expected an array of numbers, got {items!r}")
+        out = []
+        for i, v in enumerate(items):
+            self.value(v, f"{where}{key}[{i}]")  # a number (the range check shows it as given)
+            out.append(self.check(f"{where}{key}[{i}]", interval.check, v))
+        return tuple(out)
 
     def units(self, t: dict, expected: dict[str, str], where: str) -> None:
         if "units" not in t:
@@ -230,9 +254,7 @@ def parse_model(doc: dict, name: str = "<model>") -> ModelFile:
         r.keys(t, (*STAGE_UNITS, "modal"), where)
         modes.append(_mode(r, t, where))
     stage = r.params(StageParams.from_modes, {"modes": modes}, "stage.")
-    creep = CreepParams()
-    if "creep" in doc:
-        creep = creep_from_table(doc["creep"], name)
+    creep = _creep(r, doc) if "creep" in doc else CreepParams()
     meta: dict[str, Any] = {}
     if "description" in doc:
         meta["description"] = r.typed(doc, "description", str, "")
@@ -263,6 +285,28 @@ def parse_model(doc: dict, name: str = "<model>") -> ModelFile:
             raise r.fail(f"fit.{k}", "expected a table")
     meta["fit"] = {k: dict(v) for k, v in fit.items()}
     return ModelFile(actuator, stage, meta, creep)
+
+
+def _creep(r: _Reader, doc: dict) -> CreepParams:
+    """The ``[creep]`` table: its time constants and gains, checked against their ranges."""
+    t = r.table(doc, "creep", (*CREEP_UNITS, "units"), "")
+    r.units(t, CREEP_UNITS, "creep.")
+    terms = {k: r.numbers(t, k, interval, "creep.")
+             for k, interval in (("time_constants_s", CREEP_TIME_CONSTANT_S),
+                                 ("gains", CREEP_GAIN))}
+    return r.params(CreepParams, terms, "creep: ")
+
+
+def creep_from_table(table: object, source: str = "<model>") -> CreepParams:
+    """:class:`CreepParams` of a model file's ``[creep]`` table (:func:`creep_to_table`);
+    a ``ValueError`` names the file (``source``) and the key."""
+    return _creep(_Reader(source), {"creep": table})
+
+
+def creep_to_table(params: CreepParams) -> dict[str, Any]:
+    """The model file's ``[creep]`` table of ``params``: time constants (s), gains, units."""
+    return {"time_constants_s": [float(v) for v in params.time_constants_s],
+            "gains": [float(v) for v in params.gains], "units": dict(CREEP_UNITS)}
 
 
 def _mode(r: _Reader, t: dict, where: str) -> StageParams:
