@@ -55,6 +55,7 @@ from ..validation import (
     check_range,
 )
 from .data import Record, validate
+from .determined import flag_line, relative_error
 
 __all__ = ["MAX_POINTS", "CreepFit", "fit_creep"]
 
@@ -403,19 +404,9 @@ def _flags(params: CreepParams, std_g, std_tau, corr, free: bool) -> list[str]:
     names = [f"g{i}" for i in range(m)] + ([f"tau{i}" for i in range(m)] if free else [])
     values = list(params.gains) + (list(params.time_constants_s) if free else [])
     errs = list(std_g) + (list(std_tau) if free else [])
-    out = []
-    for i, name in enumerate(names):
-        reasons = []
-        if values[i] == 0.0 or errs[i] > 0.1 * abs(values[i]):
-            rel = errs[i] / abs(values[i]) if values[i] else math.inf
-            reasons.append(f"relative std error {100 * rel:.3g} %")
-        others = [f"{names[j]} ({corr[i, j]:+.3f})" for j in range(len(names))
-                  if j != i and abs(corr[i, j]) > 0.95]
-        if others:
-            reasons.append("correlated with " + ", ".join(others))
-        if reasons:
-            out.append(f"{name}: " + "; ".join(reasons))
-    return out
+    lines = (flag_line(i, names, [r] if (r := relative_error(errs[i], values[i])) else [],
+                       corr) for i in range(len(names)))
+    return [line for line in lines if line]
 
 
 def _drift_before(rec: Record, k0: int, dt: float) -> float | None:

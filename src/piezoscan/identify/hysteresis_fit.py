@@ -49,6 +49,7 @@ from ..io.model_file import ACTUATOR_UNITS
 from ..metrics import loop_width
 from ..validation import check_choice
 from .data import Record, validate
+from .determined import REL_STD_LIMIT, flag_line, relative_error
 from .hysteresis_problem import FIT_VARIABLES as FIT_VARIABLES
 from .hysteresis_problem import (
     H_REF,
@@ -66,8 +67,6 @@ from .hysteresis_problem import (
 
 PARAM_UNITS = ACTUATOR_UNITS
 """SI unit of each physical parameter (the model file's table; delta in the printed form)."""
-CORR_LIMIT = 0.95
-REL_STD_LIMIT = 0.10
 
 
 @dataclass
@@ -295,16 +294,13 @@ def _report(
     flagged = []
     for i, name in enumerate(PARAM_NAMES):
         reasons = []
-        if name != "x0" and theta[i] != 0.0 and std[i] > REL_STD_LIMIT * abs(theta[i]):
-            reasons.append(f"relative std error {100 * std[i] / abs(theta[i]):.3g} %")
+        if name != "x0" and theta[i] != 0.0 and (rel := relative_error(std[i], theta[i])):
+            reasons.append(rel)
         if name == "x0" and std[i] > REL_STD_LIMIT * float(np.ptp(rec.x)):
             reasons.append("std error above 10 % of the displacement span")
-        others = [f"{PARAM_NAMES[j]} ({corr[i, j]:+.3f})" for j in range(n_theta)
-                  if j != i and abs(corr[i, j]) > CORR_LIMIT]
-        if others:
-            reasons.append("correlated with " + ", ".join(others))
-        if reasons:
-            flagged.append(f"{name}: " + "; ".join(reasons))
+        line = flag_line(i, PARAM_NAMES[:n_theta], reasons, corr)
+        if line:
+            flagged.append(line)
     params = prob.params(q)
     x_fit = actuator_displacement(params.as_array(), prob.u, prob.h(q))
     res = (rec.x - x_fit)[prob.mask]

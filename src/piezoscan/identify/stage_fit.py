@@ -38,6 +38,7 @@ from ..hysteresis import BoucWenParams, actuator_displacement, simulate_hysteres
 from ..io.model_file import STAGE_UNITS as EQ41_UNITS
 from ..stage import StageParams, modal_coefficients
 from .data import Record, validate
+from .determined import flag_line, relative_error
 from .frf import (
     PEAK_PROMINENCE_DB,
     delay_guess,
@@ -229,15 +230,11 @@ def _finish(method, rec, values, cov_all, b1, rmse, guess, curves) -> StageFit:
     flat = values.ravel()
     flagged = []
     for i in range(p):
-        reasons = []
-        if std[i] > 0.1 * abs(flat[i]):
-            reasons.append(f"relative std error {100 * std[i] / abs(flat[i]):.3g} %")
-        others = [f"{(names + ['delay'])[j]} ({corr_all[i, j]:+.3f})"
-                  for j in range(cov_all.shape[0]) if j != i and abs(corr_all[i, j]) > 0.95]
-        if others:
-            reasons.append("correlated with " + ", ".join(others))
-        if reasons:
-            flagged.append(f"{names[i]}: " + "; ".join(reasons))
+        rel = relative_error(std[i], flat[i])
+        line = flag_line(i, (names + ["delay"])[:corr_all.shape[0]], [rel] if rel else [],
+                         corr_all)
+        if line:
+            flagged.append(line)
     each = [StageParams(**modal_coefficients(*v), b1=b1 if m == 0 else 0.0)
             for m, v in enumerate(values)]
     params = each[0] if n_modes == 1 else StageParams.from_modes(each)
