@@ -262,12 +262,18 @@ class Recommendation:
         return snippet(self)
 
 
+def _surface(taps: np.ndarray, fs: float, frequencies_hz: np.ndarray,
+             damping_ratios: Sequence[float]) -> np.ndarray:
+    """Residual vibration of the taps: one row per damping ratio, one column per frequency."""
+    times = np.arange(taps.size, dtype=np.float64) / fs
+    return np.array([residual_vibration_curve(taps, times, frequencies_hz, z)
+                     for z in damping_ratios])
+
+
 def _worst_curve(taps: np.ndarray, fs: float, frequencies_hz: np.ndarray,
                  damping_ratios: Sequence[float]) -> np.ndarray:
     """Residual vibration of the taps, worst over ``damping_ratios``, at each frequency."""
-    times = np.arange(taps.size, dtype=np.float64) / fs
-    return np.max([residual_vibration_curve(taps, times, frequencies_hz, z)
-                   for z in damping_ratios], axis=0)
+    return np.max(_surface(taps, fs, frequencies_hz, damping_ratios), axis=0)
 
 
 def _check_settings(stage, sample_rate_hz, damping_ratios, frequency_uncertainty, threshold,
@@ -306,10 +312,9 @@ def _mode_score(taps: np.ndarray, fs: float, mode: StageParams, zetas: Sequence[
     damping ratios."""
     f0, z0 = mode.natural_frequency_hz, mode.zeta
     grid = np.linspace(f0 * (1.0 - u), f0 * (1.0 + u), _N_BAND) if u > 0 else np.array([f0])
-    times = np.arange(taps.size, dtype=np.float64) / fs
-    surface = np.array([residual_vibration_curve(taps, times, grid, z) for z in zetas])
+    surface = _surface(taps, fs, grid, zetas)
     iz, jf = np.unravel_index(int(np.argmax(surface)), surface.shape)
-    nominal = float(residual_vibration_curve(taps, times, np.array([f0]), z0)[0])
+    nominal = float(_surface(taps, fs, np.array([f0]), [z0])[0, 0])
     return ModeScore(f0, z0, nominal, float(surface[iz, jf]),
                      (float(grid[jf]), float(zetas[iz])))
 
