@@ -6,12 +6,12 @@ import itertools
 
 import numpy as np
 import pytest
+from figure_checks import texts_outside
 
 from piezoscan.identify import fit_frf, generate
 from piezoscan.identify.simulated import rig_record
 from piezoscan.loop import LoopConfig
 from piezoscan.plots import shaper_robustness_figure, stage_fit_figure
-from piezoscan.plots.style import texts_outside
 from piezoscan.sensor import SensorParams
 from piezoscan.shaping.recommend import recommend
 from piezoscan.stage import StageParams

@@ -26,7 +26,6 @@ __all__ = [
     "figure",
     "save",
     "save_figures",
-    "texts_outside",
 ]
 
 FIGURE_FORMATS = tuple(f".{k}" for k in FigureCanvasAgg.get_supported_filetypes())
@@ -161,38 +160,3 @@ def save_figures(figures: Mapping[str, Figure], out_dir: str | Path,
     out = Path(out_dir)
     return [save(fig, out / (name if Path(name).suffix else f"{name}.png"), dpi=dpi)
             for name, fig in figures.items()]
-
-
-def texts_outside(fig: Figure) -> list[str]:
-    """What of a figure does not fit inside it: clipped titles, labels, tick labels.
-
-    Parameters
-    ----------
-    fig : Figure
-        The figure; it is drawn (with its layout engine) to measure what it draws.
-
-    Returns
-    -------
-    list of str
-        Each title, axis label, text or legend entry whose extent leaves the figure by more
-        than a pixel, and ``"(tick labels)"`` when only tick labels do.
-    """
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
-    box = fig.bbox
-
-    def outside(e) -> bool:
-        return e.x0 < box.x0 - 1 or e.y0 < box.y0 - 1 or e.x1 > box.x1 + 1 or e.y1 > box.y1 + 1
-
-    texts = list(fig.texts) + ([fig._suptitle] if fig._suptitle is not None else [])
-    for ax in fig.axes:
-        texts += [ax.title, ax._left_title, ax._right_title, *ax.texts]
-        if ax.axison:
-            texts += [ax.xaxis.label, ax.yaxis.label]
-        if ax.get_legend() is not None:
-            texts += ax.get_legend().get_texts()
-    out = [t.get_text() for t in texts
-           if t.get_visible() and t.get_text().strip() and outside(t.get_window_extent(renderer))]
-    if not out and outside(fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)):
-        out.append("(tick labels)")
-    return out
