@@ -7,7 +7,6 @@ the signals, when asked), the ``DataFrame``'s ``attrs`` and the ``TimeResponseDa
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -158,18 +157,11 @@ class LoopResult:
 
         Rows are formatted a block at a time, so writing needs little memory beyond the run.
         """
-        path = Path(path)
+        from .io.csv_table import write_table
+
         names = self._kept()
-        header = [f"{n} [{SIGNAL_UNITS[n]}]" for n in names]
-        columns = [getattr(self, name) for name in names]
-        n = self.t.shape[0]
-        with path.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            for k0 in range(0, n, CSV_BLOCK_ROWS):
-                block = np.column_stack([c[k0:k0 + CSV_BLOCK_ROWS] for c in columns])
-                w.writerows(block.tolist())
-        return path
+        return write_table(path, [f"{n} [{SIGNAL_UNITS[n]}]" for n in names],
+                           [getattr(self, name) for name in names], block=CSV_BLOCK_ROWS)
 
     def to_pandas(self):
         """The signals as a ``pandas.DataFrame`` indexed by time ``t`` (s).

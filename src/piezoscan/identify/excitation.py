@@ -26,6 +26,7 @@ import numpy as np
 from scipy import signal
 
 from ..amplifier import AmplifierParams
+from ..io.csv_table import write_table
 from ..validation import (
     check_int_range,
     check_memory,
@@ -236,10 +237,5 @@ def check_limits(u: np.ndarray, amplifier: AmplifierParams | None = None) -> Non
 
 def write_csv(path: str | Path, t: np.ndarray, u: np.ndarray, block: int = CSV_BLOCK) -> Path:
     """Write ``t [s], u [V]`` columns to CSV (9 significant digits), a block at a time."""
-    path = Path(path)
-    with path.open("w", newline="") as fh:
-        fh.write("t [s],u [V]\r\n")
-        for i in range(0, t.shape[0], block):
-            rows = np.column_stack([t[i:i + block], u[i:i + block]])
-            fh.write("".join(f"{a:.9g},{b:.9g}\r\n" for a, b in rows.tolist()))
-    return path
+    return write_table(path, ["t [s]", "u [V]"], [np.asarray(t), np.asarray(u)], digits=9,
+                       block=block)

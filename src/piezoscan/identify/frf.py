@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage, signal
 
+from ..io.csv_table import write_table
 from ..stage import StageParams, modal_coefficients
 from .data import Record
 
@@ -215,13 +216,10 @@ def write_frf_csv(path: str | Path, f: np.ndarray, H: np.ndarray, coherence: np.
 
     Numbers are written with 17 significant digits: the file reads back to the same floats.
     """
-    path = Path(path)
     H = np.asarray(H, dtype=complex)
-    rows = np.column_stack([f, np.abs(H), np.degrees(np.angle(H)), H.real, H.imag, coherence])
-    with path.open("w", newline="") as fh:
-        fh.write(",".join(FRF_COLUMNS) + "\r\n")
-        fh.write("".join(",".join(f"{v:.17g}" for v in row) + "\r\n" for row in rows.tolist()))
-    return path
+    columns = [np.asarray(f, dtype=float), np.abs(H), np.degrees(np.angle(H)), H.real, H.imag,
+               np.asarray(coherence, dtype=float)]
+    return write_table(path, list(FRF_COLUMNS), columns, digits=17)
 
 
 def frf_data(f: np.ndarray, H: np.ndarray, sample_time: float | None = None):

@@ -1,4 +1,7 @@
-"""The package's one CSV reader: cells as text, ``#`` comments and blank lines skipped.
+"""The package's one CSV reader and its one writer.
+
+:func:`read_table` gives the cells as text, ``#`` comments and blank lines skipped;
+:func:`write_table` writes columns of numbers under a header, a block of rows at a time.
 
 Measured records (:func:`piezoscan.identify.data.read_record`) and a scenario's reference files
 (:mod:`piezoscan.io.scenario_sections`) are both read with :func:`read_table`; the first row
@@ -191,3 +194,26 @@ def read_matrix(path: Path) -> np.ndarray:
     if len({len(r) for r in rows}) != 1:
         raise ValueError("rows have different numbers of columns")
     return np.array(rows)
+
+
+WRITE_BLOCK_ROWS = 8192
+"""Rows :func:`write_table` formats at a time (bounded memory for long records)."""
+
+
+def write_table(path: str | Path, header: list[str], columns: list[np.ndarray],
+                digits: int | None = None, block: int = WRITE_BLOCK_ROWS) -> Path:
+    """Write equal-length ``columns`` of numbers as CSV under ``header``; return the path.
+
+    Comma-separated, CRLF line ends. ``digits`` significant digits per number (``None``:
+    Python's shortest repr, which reads back to the same float); rows are formatted ``block``
+    at a time.
+    """
+    path = Path(path)
+    cell = repr if digits is None else f"{{:.{int(digits)}g}}".format
+    n = columns[0].shape[0] if columns else 0
+    with path.open("w", newline="") as fh:
+        fh.write(",".join(header) + "\r\n")
+        for k0 in range(0, n, block):
+            rows = np.column_stack([c[k0:k0 + block] for c in columns]).tolist()
+            fh.write("".join(",".join(cell(v) for v in row) + "\r\n" for row in rows))
+    return path
