@@ -298,6 +298,8 @@ CREEP_TIME_CONSTANT_S = Interval(1e-4, 1e5, unit="s")
 1e5 s (a day)."""
 CREEP_GAIN = Interval(0.0, 1.0)
 """Gain g_i of one creep term, the fraction of the fast response it adds at DC, [0, 1]."""
+HOLD_SKIP_S = Interval(0.0, 1e4, unit="s")
+"""Time after a held step that a creep fit leaves out while the stage rings, 0 to 1e4 s."""
 MAX_CREEP_TERMS = 8
 """Most terms of a creep model (eight decades at one time constant a decade)."""
 

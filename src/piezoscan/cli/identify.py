@@ -97,13 +97,13 @@ def _sha256(path: Path) -> str:
 
 def _check_options(args: argparse.Namespace) -> tuple[Path, Path | None]:
     """Check the options and the output paths before any work; return (out, figure or None)."""
-    from ..validation import check_int_range, check_ordered, check_range
+    from ..validation import HOLD_SKIP_S, VOLTAGE_V, check_int_range, check_ordered, check_range
 
     check_int_range("--seed", args.seed, 0, 2**32 - 1)
     check_range("--warmup", args.warmup, 0.0)
     check_ordered("--u-min", args.u_min, "--u-max", args.u_max)
     if args.u_rest is not None:
-        check_range("--u-rest", args.u_rest, -1e4, 1e4)
+        VOLTAGE_V.check("--u-rest", args.u_rest)
     for name in ("delay", "delay_samples"):
         value = getattr(args, name)
         if value is not None:
@@ -114,7 +114,7 @@ def _check_options(args: argparse.Namespace) -> tuple[Path, Path | None]:
         if getattr(args, name) is not None and args.kind != "creep":
             raise ValueError(f"--{name.replace('_', '-')} applies to --kind creep only")
     if args.skip is not None:
-        check_range("--skip", args.skip, 0.0, 1e4)
+        HOLD_SKIP_S.check("--skip", args.skip)
     if args.terms is not None:
         from ..validation import MAX_CREEP_TERMS
 

@@ -122,6 +122,7 @@ def emit(lines: list[str], stream: TextIO | None = None) -> None:
 def _sample(args: argparse.Namespace):
     """The sample to scan, the pitch to measure (um, or None) and what was used (for JSON)."""
     from ..scan.imaging import grating, load_height_map
+    from ..units import M_PER_NM
 
     if args.sample == "grating":
         for option in ("height", "height_unit"):
@@ -149,7 +150,7 @@ def _sample(args: argparse.Namespace):
         how = "values read as metres (assumed: --height-unit gives their unit)"
     else:
         how = f"values read in {args.height_unit} (--height-unit)"
-    heights = hm.data / 1e-9
+    heights = hm.data / M_PER_NM
     used = {"file": str(args.sample), "map_shape": list(hm.data.shape), "heights": how,
             "height_unit": args.height_unit or ("m" if suffix == ".npy" else None),
             "height_range_nm": [float(heights.min()), float(heights.max())],
@@ -166,13 +167,14 @@ def _check_out(out: Path) -> None:
 
 def _check_options(args: argparse.Namespace) -> None:
     """Range checks of the options the library does not check itself."""
-    from ..validation import check_range
+    from ..units import NM_PER_M, UM_PER_M
+    from ..validation import DISPLACEMENT_M, NOISE_RMS_M
 
     if args.noise is not None:
-        check_range("--noise", args.noise, 0.0, 1e5)
+        NOISE_RMS_M.scaled(NM_PER_M, "nm").check("--noise", args.noise)
     if args.center is not None:
         for name, c in zip(("--center x", "--center y"), args.center, strict=True):
-            check_range(name, c, -1e4, 1e4)
+            DISPLACEMENT_M.scaled(UM_PER_M, "um").check(name, c)
 
 
 def _learning(args: argparse.Namespace):

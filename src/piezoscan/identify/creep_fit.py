@@ -49,10 +49,10 @@ from ..creep import CreepParams, creep_step_response
 from ..validation import (
     CREEP_GAIN,
     CREEP_TIME_CONSTANT_S,
+    HOLD_SKIP_S,
     MAX_CREEP_TERMS,
     check_choice,
     check_int_range,
-    check_range,
 )
 from .data import Record, validate
 from .determined import flag_line, relative_error
@@ -314,7 +314,7 @@ def fit_creep(rec: Record, n_terms: int | None = None, *, skip: float = 0.03,
         options, or a displacement that does not follow the step.
     """
     check_choice("method", method, METHODS)
-    check_range("skip", skip, 0.0, 1e4)
+    HOLD_SKIP_S.check("skip", skip)
     validate(rec)
     k0, k1, du = _find_hold(rec)
     dt = rec.sample_time
