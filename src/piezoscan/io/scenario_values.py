@@ -46,8 +46,11 @@ def toml_type(value: object) -> str:
     return type(value).__name__
 
 
-def show(value: object) -> str:
-    """A value as the user would have typed it in TOML (a huge integer shortened)."""
+def show(value: object, tables: bool = False) -> str:
+    """A value as the user would have typed it in TOML (a huge integer shortened).
+
+    A table is ``{...}``, or with ``tables`` written out (``{ uniform = [0.1, 0.6] }``).
+    """
     if isinstance(value, int) and not isinstance(value, bool):
         return show_value(value)
     if isinstance(value, bool):
@@ -55,9 +58,11 @@ def show(value: object) -> str:
     if isinstance(value, str):
         return f'"{value}"'
     if isinstance(value, dict):
-        return "{...}"
-    if isinstance(value, list):
-        return "[" + ", ".join(show(v) for v in value) + "]"
+        if not tables:
+            return "{...}"
+        return "{ " + ", ".join(f"{k} = {show(v, tables)}" for k, v in value.items()) + " }"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(show(v, tables) for v in value) + "]"
     return repr(value)
 
 

@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..io.scenario_values import show as show_toml
+
 if TYPE_CHECKING:
     from ..io.scenario import Scenario
     from .spec import RandomAxis, SweepSpec
@@ -32,18 +34,8 @@ __all__ = ["Plan", "apply_overrides", "draw_values", "make_plan", "show"]
 
 
 def show(value: object) -> str:
-    """A value as it is written in TOML (for messages)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return f'"{value}"'
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, dict):
-        return "{ " + ", ".join(f"{k} = {show(v)}" for k, v in value.items()) + " }"
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(show(v) for v in value) + "]"
-    return str(value)
+    """A value as it is written in TOML, tables written out (for messages)."""
+    return show_toml(value, tables=True)
 
 
 def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
