@@ -40,7 +40,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -244,10 +243,10 @@ def _base_scenario(ctx: Ctx, sweep: dict[str, Any], base_dir: Path
         raise ctx.error("sweep.scenario", f'sweep.scenario = "{name}": file not found (looked '
                                           f"for {path})")
     try:
-        return path, name, tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ctx.error("sweep.scenario", f'sweep.scenario = "{name}": cannot read the '
-                                          f"scenario: {exc}") from None
+        text = read_text_file(path, "scenario file", ValueError)
+        return path, name, parse_toml(text, str(path), ValueError)
+    except ValueError as exc:
+        raise ctx.error("sweep.scenario", f'sweep.scenario = "{name}": {exc}') from None
 
 
 def parse_spec(data: dict[str, Any], base_dir: str | Path = ".", source: str = "<spec>"
