@@ -12,6 +12,7 @@ from ..io.output_dir import make_output_dir
 from ..learning.dispatch import LearnArrays
 from ..loop import LoopConfig
 from . import c_runner, c_selftest
+from .c_build import STRICT_FLAGS
 from .c_controller import CONTROLLER_FUNCTIONS, HEADER_NAME, SOURCE_NAME, generate_controller
 from .c_learning import LearningExport
 from .c_source import check_precision
@@ -26,7 +27,7 @@ MAKEFILE = """# The piezoscan controller: its self-test and its real-time runner
 # pass -pedantic -Werror, set CFLAGS too (e.g. CFLAGS="-std=gnu99 -O2 -Wall").
 # Old glibc (< 2.17) needs IO_LIBS=-lrt for clock_nanosleep.
 CC ?= cc
-CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
+CFLAGS ?= @STRICT_FLAGS@
 LDLIBS = -lm
 IO =
 IO_CFLAGS =
@@ -55,6 +56,7 @@ clean:
 
 .PHONY: all selftest clean
 """
+MAKEFILE = MAKEFILE.replace("@STRICT_FLAGS@", " ".join(STRICT_FLAGS))
 
 
 class ExportError(ValueError):
