@@ -42,7 +42,6 @@ are estimated and checked before the scan starts.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -249,7 +248,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from dataclasses import replace
 
-    from ..io.json_out import json_safe
+    from ..io.json_out import write_json
     from ..loop import LoopConfig
     from ..scan.metrics import summary
     from ..scan.scanner import scan_platform, simulate_scan
@@ -291,8 +290,7 @@ def run(args: argparse.Namespace) -> int:
                          "coupling": list(args.coupling), "center_um": table["center_um"],
                          "sample_rate_hz": platform.sample_rate_hz}
     out.mkdir(parents=True, exist_ok=True)
-    with (out / "summary.json").open("w") as fh:
-        json.dump(json_safe(table), fh, indent=2)
+    write_json(out / "summary.json", table)
     _write_arrays(result, out)
     if not args.no_plots:
         from ..plots import save_figures, save_height_images, scan_figures

@@ -15,7 +15,6 @@ differences, the precision, the configuration).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -114,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     from .. import __version__
     from ..export.c_build import CompileError, find_compiler
     from ..export.sil import NAN_SIGNALS, run_scenario_sil
-    from ..io.json_out import json_safe
+    from ..io.json_out import write_json
     from ..io.scenario import config_as_dict, load_scenario, scenario_with_model
     from .simulate import summarize
 
@@ -145,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     }
     summary_path = out / "summary.json"
     try:
-        summary_path.write_text(json.dumps(json_safe(doc), indent=2, default=str) + "\n")
+        write_json(summary_path, doc)
     except OSError as exc:
         raise UsageError(f"cannot write {summary_path}: {exc.strerror or exc}") from None
     lines = format_comparison(c, py, rel, str(args.scenario), precision)

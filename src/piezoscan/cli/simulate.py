@@ -26,7 +26,6 @@ any file is written, so a failed run leaves no partial results.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -242,7 +241,7 @@ def _document(args: argparse.Namespace, scenario: Scenario, summary: dict[str, A
 def _write(out: Path, fmt: str, result: LoopResult, doc: dict[str, Any],
            figures: dict[str, bytes]) -> list[Path]:
     """Write the signals, ``summary.json`` and the figures into ``out``; the files written."""
-    from ..io.json_out import json_safe
+    from ..io.json_out import write_json
 
     _make_dir(out)
     files: list[Path] = []
@@ -251,7 +250,7 @@ def _write(out: Path, fmt: str, result: LoopResult, doc: dict[str, Any],
     if fmt in ("npz", "both"):
         files.append(result.to_npz(out / "results.npz", units=True))
     summary_path = out / "summary.json"
-    summary_path.write_text(json.dumps(json_safe(doc), indent=2, default=str) + "\n")
+    write_json(summary_path, doc)
     files.append(summary_path)
     for name, png in figures.items():
         (out / name).write_bytes(png)

@@ -7,12 +7,14 @@ as standard JSON (NaN and infinity are not JSON: they become ``null``).
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["json_safe"]
+__all__ = ["json_safe", "write_json"]
 
 
 def json_safe(obj: Any) -> Any:
@@ -44,3 +46,13 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
+
+
+def write_json(path: str | Path, doc: Any) -> Path:
+    """Write ``doc`` (:func:`json_safe` of it) as indented standard JSON; return the path.
+
+    Anything :mod:`json` cannot write is written as its ``str``.
+    """
+    path = Path(path)
+    path.write_text(json.dumps(json_safe(doc), indent=2, default=str) + "\n")
+    return path
