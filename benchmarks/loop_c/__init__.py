@@ -39,7 +39,7 @@ _ARGTYPES = [
 
 BLOCKS = ("pz_sensor_step", "pz_rmrac_step", "pz_rmrac_report", "pz_pid_step", "pz_pid_report",
           "pz_feedforward_step", "pz_feedforward_report", "pz_chain_step",
-          "pz_stage_position", "pz_second_order_step", "pz_actuator_drive", "pz_creep_step")
+          "pz_stage_position", "pz_plant_step")
 """The package's C functions the loop calls (and, through pz_chain_step, the shaper,
 linearizer, amplifier and observer)."""
 

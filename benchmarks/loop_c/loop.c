@@ -30,10 +30,8 @@ int run_loop(long n, const double *x_d, const double *f, const double *noise, do
                                    lin_on, p_obs, s_obs, amp_p, x_d[k], y, dt, rxu, &sat);
         double r = rxu[0], xm = rxu[1], u = rxu[2];
         /* plant side: plant.plant_step */
-        double h;
-        double v = pz_actuator_drive(p_act, s_act, u_a, dt, &h);
-        v = pz_creep_step(p_creep, s_creep, n_creep, v);
-        pz_second_order_step(Ad, Bd, s_stage, n_modes, v, f[k]);
+        double h = pz_plant_step(p_act, s_act, p_creep, s_creep, n_creep, Ad, Bd, s_stage,
+                                 n_modes, u_a, f[k], dt);
         double *o = out + k * N_OUT;
         o[0] = r;
         o[1] = xm;

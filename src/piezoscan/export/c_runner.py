@@ -40,8 +40,7 @@ SIM_NAME = "pz_io_sim.c"
 TRAJECTORY_NAME = "pz_trajectory.h"
 RECORD_COLUMNS = ("t [s]", "x_d [m]", "x_m [m]", "y [m]", "u_a [V]", "saturated [1]")
 """Header of the runner's ``--record`` CSV: one row per sample, SI units."""
-PLANT_FUNCTIONS = ("pz_sensor_step", "pz_actuator_drive", "pz_creep_step", "pz_stage_position",
-                   "pz_second_order_step")
+PLANT_FUNCTIONS = ("pz_sensor_step", "pz_stage_position", "pz_plant_step")
 """The blocks' C functions the simulated plant is made of."""
 
 IO_HEADER = """/* pz_io.h: the I/O of the real-time runner pz_rt_main.c; you supply it for your DAQ.
@@ -178,11 +177,8 @@ double pz_io_read_sensor(void)
 
 void pz_io_write_dac(double u)
 {
-    pz_real h;
-    pz_real v = pz_actuator_drive(pz_sim_p_act, pz_sim_act, u, PZ_SIM_DT, &h);
-    (void)h;
-    v = pz_creep_step(pz_sim_p_creep, pz_sim_creep, PZ_SIM_CREEP, v);
-    pz_second_order_step(pz_sim_ad, pz_sim_bd, pz_sim_stage, PZ_SIM_MODES, v, 0.0);
+    (void)pz_plant_step(pz_sim_p_act, pz_sim_act, pz_sim_p_creep, pz_sim_creep, PZ_SIM_CREEP,
+                        pz_sim_ad, pz_sim_bd, pz_sim_stage, PZ_SIM_MODES, u, 0.0, PZ_SIM_DT);
 }
 """
 

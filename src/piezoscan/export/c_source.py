@@ -30,6 +30,7 @@ SNIPPET_FILES = (
     "stage.c",
     "amplifier.c",
     "sensor.c",
+    "plant.c",
     "shaping/fir.c",
     "control/derivative.c",
     "control/rmrac.c",
