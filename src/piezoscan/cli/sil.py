@@ -34,10 +34,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="single-precision controller arithmetic (the interface stays double)")
 
 
-def _fmt(v: float | None, spec: str) -> str:
-    return "-" if v is None else format(v, spec)
-
-
 def _gains_text(g: dict[str, float] | None) -> str:
     if g is None:
         return "-"
@@ -66,14 +62,10 @@ def format_comparison(c: dict[str, Any], py: dict[str, Any], rel: dict[str, floa
         The lines to print: the run, the window, the metrics table, the relative difference
         of MACE, the final gains (RMRAC) and the saturated samples of both runs.
     """
+    from .simulate import fmt, run_lines
+
     lines = [
-        f"scenario  {name}: {c['controller']}, shaper {c['shaper']}, linearize "
-        f"{'on' if c['linearize'] else 'off'}, {c['sample_rate_hz'] / 1e3:g} kHz, "
-        f"{c['duration_s']:g} s ({c['samples']} samples); C controller in {precision}",
-        f"window    {c['window_s'][0]:g} - {c['window_s'][1]:g} s"
-        + (f" without {c['exclude_after_edges_s']:g} s after each edge"
-           if c["exclude_after_edges_s"] else "")
-        + f" ({c['scored_samples']} samples scored), x_FS = {c['x_fs_um']:.3f} um",
+        *run_lines(c, name, f"; C controller in {precision}"),
         "",
         f"{'':18}{'C, true x':>14}{'Python, true x':>16}{'C, measured y':>16}"
         f"{'Python, measured y':>20}",
@@ -81,10 +73,10 @@ def format_comparison(c: dict[str, Any], py: dict[str, Any], rel: dict[str, floa
     rows = (("MACE [um]", "mace_um", ".6f"), ("MRCE [%]", "mrce_pct", ".5f"),
             ("RMS error [um]", "rms_error_um", ".6f"))
     for label, key, spec in rows:
-        lines.append(f"{label:18}{_fmt(c['true'][key], '14' + spec)}"
-                     f"{_fmt(py['true'][key], '16' + spec)}"
-                     f"{_fmt(c['measured'][key], '16' + spec)}"
-                     f"{_fmt(py['measured'][key], '20' + spec)}")
+        lines.append(f"{label:18}{fmt(c['true'][key], '14' + spec)}"
+                     f"{fmt(py['true'][key], '16' + spec)}"
+                     f"{fmt(c['measured'][key], '16' + spec)}"
+                     f"{fmt(py['measured'][key], '20' + spec)}")
     lines += [
         f"MACE, C vs Python: relative difference {rel['true']:.3g} (true x), "
         f"{rel['measured']:.3g} (measured y)",

@@ -112,8 +112,25 @@ def _make_dir(out: Path) -> None:
     make_output_dir(out, UsageError)
 
 
-def _fmt(v: float | None, spec: str) -> str:
+def fmt(v: float | None, spec: str) -> str:
+    """``v`` formatted with ``spec``, or ``-`` when it is None (a score that does not exist)."""
     return "-" if v is None else format(v, spec)
+
+
+
+
+
+def run_lines(s: dict[str, Any], name: str, note: str = "") -> list[str]:
+    """The summary's first two lines: the run (``note`` appended) and the scored window."""
+    return [
+        f"scenario  {name}: {s['controller']}, shaper {s['shaper']}, linearize "
+        f"{'on' if s['linearize'] else 'off'}, {s['sample_rate_hz'] / 1e3:g} kHz, "
+        f"{s['duration_s']:g} s ({s['samples']} samples){note}",
+        f"window    {s['window_s'][0]:g} - {s['window_s'][1]:g} s"
+        + (f" without {s['exclude_after_edges_s']:g} s after each edge"
+           if s["exclude_after_edges_s"] else "")
+        + f" ({s['scored_samples']} samples scored), x_FS = {s['x_fs_um']:.3f} um",
+    ]
 
 
 def print_summary(summary: dict[str, Any], name: str, files: list[Path], out: Path,
@@ -121,23 +138,13 @@ def print_summary(summary: dict[str, Any], name: str, files: list[Path], out: Pa
     """Print the short summary table of a run."""
     stream = stream or sys.stdout
     s = summary
-    lines = [
-        f"scenario  {name}: {s['controller']}, shaper {s['shaper']}, linearize "
-        f"{'on' if s['linearize'] else 'off'}, {s['sample_rate_hz'] / 1e3:g} kHz, "
-        f"{s['duration_s']:g} s ({s['samples']} samples)",
-        f"window    {s['window_s'][0]:g} - {s['window_s'][1]:g} s"
-        + (f" without {s['exclude_after_edges_s']:g} s after each edge"
-           if s["exclude_after_edges_s"] else "")
-        + f" ({s['scored_samples']} samples scored), x_FS = {s['x_fs_um']:.3f} um",
-        "",
-        f"{'':18}{'true x':>12}{'measured y':>14}",
-    ]
+    lines = [*run_lines(s, name), "", f"{'':18}{'true x':>12}{'measured y':>14}"]
     t, m = s["true"], s["measured"]
-    lines.append(f"{'MACE [um]':18}{_fmt(t['mace_um'], '12.4f')}{_fmt(m['mace_um'], '14.4f')}")
-    lines.append(f"{'MRCE [%]':18}{_fmt(t['mrce_pct'], '12.3f')}{_fmt(m['mrce_pct'], '14.3f')}")
+    lines.append(f"{'MACE [um]':18}{fmt(t['mace_um'], '12.4f')}{fmt(m['mace_um'], '14.4f')}")
+    lines.append(f"{'MRCE [%]':18}{fmt(t['mrce_pct'], '12.3f')}{fmt(m['mrce_pct'], '14.3f')}")
     lines.append(
-        f"{'RMS error [um]':18}{_fmt(t['rms_error_um'], '12.4f')}"
-        f"{_fmt(m['rms_error_um'], '14.4f')}"
+        f"{'RMS error [um]':18}{fmt(t['rms_error_um'], '12.4f')}"
+        f"{fmt(m['rms_error_um'], '14.4f')}"
     )
     lines.append("")
     g = s["final_gains"]
