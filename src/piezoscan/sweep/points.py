@@ -161,8 +161,8 @@ class Plan:
         """Number of runs."""
         return self.n_points * self.n_draws * self.seeds
 
-    def locate(self, run: int) -> tuple[int, int, int]:
-        """(grid point, draw, seed offset) of a run index."""
+    def locate(self, run: int | np.ndarray) -> tuple[Any, Any, Any]:
+        """(grid point, draw, seed offset) of a run index (or of an array of them)."""
         point, rest = divmod(run, self.n_draws * self.seeds)
         draw, rep = divmod(rest, self.seeds)
         return point, draw, rep

@@ -127,8 +127,7 @@ def chunk_table(plan: Plan, start: int, metrics: np.ndarray) -> pd.DataFrame:
         Metrics of the runs, one row per run, columns :data:`METRIC_COLUMNS`.
     """
     run = np.arange(start, start + metrics.shape[0], dtype=np.int64)
-    point, rest = np.divmod(run, plan.n_draws * plan.seeds)
-    draw, rep = np.divmod(rest, plan.seeds)
+    point, draw, rep = plan.locate(run)
     cols: dict[str, Any] = {"run": run, "point": point, "draw": draw}
     if plan.grid_keys:
         idx = np.unravel_index(point, plan.shape)
