@@ -183,11 +183,6 @@ void pz_io_write_dac(double u)
 """
 
 
-def _nonempty(values: np.ndarray) -> np.ndarray:
-    """``values``, or one 0 when empty: C has no zero-length arrays (the count says 0)."""
-    return values if values.shape[0] else np.zeros(1)
-
-
 def _fill(template: str, **values: str) -> str:
     for key, value in values.items():
         template = template.replace(f"@{key}@", value)
@@ -234,8 +229,8 @@ def sim_source(config: LoopConfig, precision: str = "double",
     arrays = "".join([
         c_array("pz_sim_p_act", p.p_act),
         c_array("pz_sim_s_act0", p.s_act),
-        c_array("pz_sim_p_creep", _nonempty(p.p_creep)),
-        c_array("pz_sim_s_creep0", _nonempty(p.s_creep)),
+        c_array("pz_sim_p_creep", p.p_creep),
+        c_array("pz_sim_s_creep0", p.s_creep),
         c_array("pz_sim_ad", p.Ad),
         c_array("pz_sim_bd", p.Bd),
         c_array("pz_sim_s_stage0", p.s_stage),
