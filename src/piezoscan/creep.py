@@ -279,7 +279,10 @@ class Creep:
         self.state[:] = float(v_rest)
 
     def step(self, v: float) -> float:
-        """Hold ``v`` (V) for one sample; return v_c (V)."""
+        """Hold ``v`` (V) for one sample; return v_c (V) (``v`` itself without creep terms,
+        as the kernel gives it, without the call into compiled code)."""
+        if not self.params.enabled:
+            return float(v)
         return float(creep_step(self.p, self.state, float(v)))
 
     def run(self, v: np.ndarray) -> np.ndarray:

@@ -405,13 +405,22 @@ class StageAxis:
 
     @property
     def x(self) -> float:
-        """Current position, m (the modes' displacements summed)."""
-        return float(stage_position(self.state))
+        """Current position, m (the modes' displacements summed, as :func:`stage_position`)."""
+        return self._summed(0)
 
     @property
     def x_dot(self) -> float:
-        """Current velocity, m/s."""
-        return float(np.sum(self.state[1::2]))
+        """Current velocity, m/s (the modes' velocities summed)."""
+        return self._summed(1)
+
+    def _summed(self, j: int) -> float:
+        """Entry ``j`` of every mode's [X_i, X_i'] summed in mode order, in plain Python: a
+        call into compiled code from here costs more than the sum of a few modes."""
+        s = self.state.tolist()
+        total = s[j]
+        for v in s[j + 2::2]:
+            total += v
+        return total
 
     def step(self, v: float, f: float = 0.0) -> float:
         """Hold input ``v`` (V) and disturbance ``f`` for one sample; return the position (m)."""
